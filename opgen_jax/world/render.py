@@ -1,0 +1,466 @@
+"""Ground-truth renderer: Warp ray casting of textured trimesh objects on a table, many cameras at once.
+
+Appearance model (documented here because generators and tests rely on it):
+  * Colours are used as stored (sRGB values, no gamma); a pixel is
+    `albedo * (ambient + (1 - ambient) * max(0, n . light))`, with `n` the geometric face normal
+    turned to face the viewer (two-sided, so open meshes look right), and `max(0, .)` set to 0 where
+    the optional shadow ray towards the light hits the mesh.
+  * Albedo is bilinearly sampled (wrap addressing) from the mesh's own texture for TextureVisuals
+    with UVs and an image; barycentric-interpolated vertex colours for ColorVisuals (face colours are
+    constant per face); the material's main colour for a texture material without image/UVs; and
+    neutral grey (0.6) for a mesh without visuals.
+  * Textures are kept per mesh, not packed in an atlas: every face stores the index of its mesh's
+    texture (-1 for colour-only faces) and the kernel samples that image, so each texture keeps its
+    own wrap addressing.
+  * Colours and UVs are stored per face corner, `(F, 3, ...)`, which represents vertex colours,
+    face colours and UV seams alike.
+  * The table is the square `|x|, |y| <= table_size / 2` of the plane z = 0, a light-wood checker of
+    5 cm squares. It receives shadows but does not cast any. It is not part of the mask.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Sequence
+
+import numpy as np
+import trimesh
+
+from opgen_jax.errors import AssetError, ConfigError
+from opgen_jax.geometry.cameras import Cameras, Intrinsics, Views
+from opgen_jax.world import _warp_render as _wr
+
+__all__ = [
+    "NEUTRAL_GREY",
+    "DEFAULT_LIGHT_DIR",
+    "MAX_RAYS_PER_LAUNCH",
+    "Scene",
+    "RenderOutput",
+    "build_scene",
+    "render",
+    "render_warp",
+    "bench_render",
+]
+
+NEUTRAL_GREY = 0.6
+# Towards the light: from above, a little to the side, so faces of a box shade differently.
+DEFAULT_LIGHT_DIR = (0.35, -0.25, 1.0)
+MAX_RAYS_PER_LAUNCH = 1 << 24
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Scene:
+    """A renderable scene: target object, extras and table, already on the warp device.
+
+    Attributes:
+      object_mesh: the target object as given (kept for collision, SDF and evaluation code).
+      extras: the other meshes (object ids 1, 2, ...).
+      table: whether the table square is drawn.
+      table_size: side of the table square (metres).
+      device: warp device the scene lives on.
+      face_object_id: `(F,)` int32 object id of each face of the concatenated mesh (0 = target).
+      corner_colors: `(F, 3, 3)` float32 RGB in [0, 1] per face corner.
+      corner_uvs: `(F, 3, 2)` float32 UV per face corner (0 where the face is not textured).
+      face_texture: `(F,)` int32 index into `textures`, -1 for colour-only faces.
+      textures: one float32 `(H, W, 3)` image in [0, 1] per textured mesh, row 0 on top.
+      extent: diagonal of the scene's bounding box (metres), sets the shadow-ray offset.
+    """
+
+    object_mesh: trimesh.Trimesh
+    extras: tuple[trimesh.Trimesh, ...]
+    table: bool
+    table_size: float
+    device: str
+    face_object_id: np.ndarray
+    corner_colors: np.ndarray
+    corner_uvs: np.ndarray
+    face_texture: np.ndarray
+    textures: tuple[np.ndarray, ...]
+    extent: float
+    _warp: _wr.WarpScene = dataclasses.field(repr=False)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RenderOutput:
+    """Rendered views.
+
+    Attributes:
+      rgb: `(N, H, W, 3)` uint8.
+      depth: `(N, H, W)` float32 metres along the camera +z axis, 0 where the ray hits nothing.
+      mask: `(N, H, W)` bool, the target object only (not extras, not the table).
+      object_id: `(N, H, W)` int32: 0 target, k >= 1 extra k, -2 table, -1 nothing.
+    Arrays are numpy from `render`, and warp or jax arrays on the device from `render_warp`.
+    """
+
+    rgb: object
+    depth: object
+    mask: object
+    object_id: object
+
+    def to_views(self, cameras: Cameras) -> Views:
+        """Packs the renders with their cameras as a `Views` (images, masks, depth)."""
+        return Views(images=self.rgb, masks=self.mask, cameras=cameras, depth=self.depth)
+
+
+def _as_image(img, name: str) -> np.ndarray:
+    """A PIL image or array -> float32 `(H, W, 3)` in [0, 1]."""
+    if hasattr(img, "convert"):  # PIL image, in any mode (P, L, RGBA, ...)
+        arr = np.asarray(img.convert("RGB"), dtype=np.float32) / 255.0
+    else:
+        arr = np.asarray(img)
+        scale = 255.0 if arr.dtype == np.uint8 else 1.0
+        arr = arr.astype(np.float32) / scale
+        if arr.ndim == 2:
+            arr = np.repeat(arr[..., None], 3, axis=-1)
+        arr = arr[..., :3]
+    if arr.ndim != 3 or arr.shape[-1] != 3 or arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise AssetError(f"{name}: texture image has shape {arr.shape}; expected a non-empty (H, W, 3) image")
+    if not np.isfinite(arr).all():
+        raise AssetError(f"{name}: texture image has non-finite values")
+    return np.ascontiguousarray(arr)
+
+
+def _appearance(mesh: trimesh.Trimesh, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Per-corner colours `(F, 3, 3)`, per-corner UVs `(F, 3, 2)` and the texture (or None) of a mesh."""
+    faces = np.asarray(mesh.faces)
+    F = len(faces)
+    grey = np.full((F, 3, 3), NEUTRAL_GREY, np.float32)
+    no_uv = np.zeros((F, 3, 2), np.float32)
+    vis = getattr(mesh, "visual", None)
+    if isinstance(vis, trimesh.visual.TextureVisuals):
+        mat = vis.material
+        image = getattr(mat, "image", None)
+        if image is None:
+            image = getattr(mat, "baseColorTexture", None)
+        uv = None if vis.uv is None else np.asarray(vis.uv, dtype=np.float64)
+        if image is not None and uv is not None:
+            if uv.ndim != 2 or uv.shape[0] != len(mesh.vertices) or uv.shape[1] < 2:
+                raise AssetError(
+                    f"{name}: UV array has shape {uv.shape}, expected ({len(mesh.vertices)}, 2) (one UV per vertex)"
+                )
+            if not np.isfinite(uv).all():
+                raise AssetError(f"{name}: UV coordinates contain NaN or inf")
+            tex = _as_image(image, name)
+            factor = getattr(mat, "baseColorFactor", None)  # glTF: the texture is multiplied by it
+            if factor is not None:
+                f = np.asarray(factor, np.float32)[:3]
+                tex = tex * (f / 255.0 if f.max() > 1.0 else f)
+            return grey, uv[:, :2][faces].astype(np.float32), np.ascontiguousarray(tex, dtype=np.float32)
+        colour = np.asarray(getattr(mat, "main_color", [153, 153, 153, 255]), np.float32)[:3] / 255.0
+        return np.broadcast_to(colour, (F, 3, 3)).astype(np.float32), no_uv, None
+    if isinstance(vis, trimesh.visual.ColorVisuals) and vis.kind == "face":
+        fc = np.asarray(vis.face_colors, np.float32)[:, :3] / 255.0
+        return np.repeat(fc[:, None, :], 3, axis=1), no_uv, None
+    if isinstance(vis, trimesh.visual.ColorVisuals) and vis.kind == "vertex":
+        vc = np.asarray(vis.vertex_colors, np.float32)[:, :3] / 255.0
+        return vc[faces], no_uv, None
+    return grey, no_uv, None
+
+
+def _check_mesh(mesh, name: str) -> None:
+    if not isinstance(mesh, trimesh.Trimesh):
+        hint = " (load files with trimesh.load(path, force='mesh'))" if isinstance(mesh, trimesh.Scene) else ""
+        raise AssetError(f"{name}: expected a trimesh.Trimesh, got {type(mesh).__name__}{hint}")
+    v = np.asarray(mesh.vertices)
+    f = np.asarray(mesh.faces)
+    if len(v) == 0 or len(f) == 0:
+        raise AssetError(f"{name}: mesh is empty ({len(v)} vertices, {len(f)} faces); check the asset file")
+    if not np.isfinite(v).all():
+        raise AssetError(f"{name}: mesh has {int((~np.isfinite(v)).any(axis=1).sum())} non-finite vertices")
+    if f.ndim != 2 or f.shape[1] != 3 or f.min() < 0 or f.max() >= len(v):
+        raise AssetError(f"{name}: faces must be (F, 3) indices into the {len(v)} vertices")
+
+
+def build_scene(
+    object_mesh: trimesh.Trimesh,
+    extras: Sequence[trimesh.Trimesh] = (),
+    *,
+    table: bool = True,
+    table_size: float = 1.2,
+    device: str | None = None,
+) -> Scene:
+    """Concatenates the target object, extra meshes and their appearance into one warp BVH mesh.
+
+    Args:
+      object_mesh: the target object (object id 0, the only one in the mask), world frame, metres.
+      extras: further meshes (object ids 1, 2, ... in order), e.g. a drawer body or a bin.
+      table: draw the table square at z = 0.
+      table_size: side of the table square (metres).
+      device: warp device; default "cuda:0" if available, else "cpu".
+
+    Returns:
+      The `Scene`.
+
+    Raises:
+      AssetError: a mesh is not a Trimesh, is empty, has non-finite vertices, bad faces or bad UVs.
+      ConfigError: `table_size` is not positive.
+    """
+    if not (np.isfinite(table_size) and table_size > 0):
+        raise ConfigError(f"table_size must be a positive number of metres, got {table_size!r}")
+    meshes = [object_mesh, *extras]
+    names = ["object_mesh"] + [f"extras[{i}]" for i in range(len(extras))]
+    points, faces, colors, uvs, face_tex, face_obj, textures = [], [], [], [], [], [], []
+    n_verts = 0
+    for obj_id, (mesh, name) in enumerate(zip(meshes, names, strict=True)):
+        _check_mesh(mesh, name)
+        f = np.asarray(mesh.faces, dtype=np.int64)
+        c, uv, tex = _appearance(mesh, name)
+        points.append(np.asarray(mesh.vertices, np.float64))
+        faces.append(f + n_verts)
+        colors.append(c)
+        uvs.append(uv)
+        face_obj.append(np.full(len(f), obj_id, np.int32))
+        if tex is not None:
+            face_tex.append(np.full(len(f), len(textures), np.int32))
+            textures.append(tex)
+        else:
+            face_tex.append(np.full(len(f), -1, np.int32))
+        n_verts += len(mesh.vertices)
+    pts = np.concatenate(points)
+    fcs = np.concatenate(faces)
+    corner_colors = np.clip(np.concatenate(colors), 0.0, 1.0).astype(np.float32)
+    corner_uvs = np.concatenate(uvs).astype(np.float32)
+    face_tex = np.concatenate(face_tex)
+    face_obj = np.concatenate(face_obj)
+    lo, hi = pts.min(0), pts.max(0)
+    if table:
+        half = 0.5 * table_size
+        lo = np.minimum(lo, [-half, -half, 0.0])
+        hi = np.maximum(hi, [half, half, 0.0])
+    extent = float(np.linalg.norm(hi - lo)) or 1.0
+    device = device or _wr.default_device()
+    ws = _wr.upload_scene(pts, fcs, corner_colors, corner_uvs, face_tex, face_obj, textures, device)
+    return Scene(
+        object_mesh=object_mesh,
+        extras=tuple(extras),
+        table=bool(table),
+        table_size=float(table_size),
+        device=device,
+        face_object_id=face_obj,
+        corner_colors=corner_colors,
+        corner_uvs=corner_uvs,
+        face_texture=face_tex,
+        textures=tuple(textures),
+        extent=extent,
+        _warp=ws,
+    )
+
+
+def _camera_arrays(cameras: Cameras) -> tuple[np.ndarray, np.ndarray]:
+    """`(N, 3, 3)` camera-to-world rotations and `(N, 3)` centres from wxyz_xyz poses."""
+    from scipy.spatial.transform import Rotation
+
+    poses = np.asarray(cameras.poses, dtype=np.float64)
+    if poses.ndim != 2 or poses.shape[1] != 7:
+        raise ValueError(f"cameras.poses must have shape (N, 7) wxyz_xyz, got {poses.shape}")
+    if not np.isfinite(poses).all():
+        raise ValueError("cameras.poses contain NaN or inf")
+    if len(poses) == 0:
+        return np.zeros((0, 3, 3)), np.zeros((0, 3))
+    # scipy normalises the quaternions, so slightly denormalised poses from float32 maths are fine.
+    R = Rotation.from_quat(poses[:, :4], scalar_first=True).as_matrix()
+    return R, poses[:, 4:]
+
+
+def _check_intrinsics(k: Intrinsics) -> tuple[float, float, float, float, int, int]:
+    vals = (float(k.fx), float(k.fy), float(k.cx), float(k.cy))
+    if not (np.isfinite(vals).all() and vals[0] > 0 and vals[1] > 0 and k.width > 0 and k.height > 0):
+        raise ValueError(f"invalid intrinsics {k.to_dict()}: need positive fx, fy, width, height")
+    return (*vals, int(k.width), int(k.height))
+
+
+def _light(light_dir) -> np.ndarray:
+    v = np.asarray(light_dir, np.float64).reshape(-1)
+    norm = np.linalg.norm(v) if v.shape == (3,) else 0.0
+    if not np.isfinite(norm) or norm < 1e-12:
+        raise ConfigError(f"light_dir must be a non-zero 3-vector, got {light_dir!r}")
+    return v / norm
+
+
+def _launch_all(scene, cameras, background, light_dir, ambient, shadows, max_rays) -> tuple:
+    """Validates the arguments and uploads the cameras; returns what every launch needs."""
+    intr = _check_intrinsics(cameras.intrinsics)
+    if not 0.0 <= ambient <= 1.0:
+        raise ConfigError(f"ambient must lie in [0, 1], got {ambient!r}")
+    bg = np.asarray(background, np.float64).reshape(-1)
+    if bg.shape != (3,) or not np.isfinite(bg).all():
+        raise ConfigError(f"background must be an (r, g, b) triple in [0, 1], got {background!r}")
+    light = _light(light_dir)
+    R, t = _camera_arrays(cameras)
+    n_pix = intr[4] * intr[5]
+    per_launch = max(1, int(max_rays) // n_pix)
+    cam_R, cam_t = _wr.upload_cameras(R, t, scene.device) if len(R) else (None, None)
+    params = dict(
+        intrinsics=intr, background=bg, light=light, ambient=float(ambient),
+        table_half=0.5 * scene.table_size if scene.table else None, shadows=shadows,
+        eps=1e-5 * scene.extent,
+    )
+    return intr, len(R), per_launch, cam_R, cam_t, params
+
+
+def render(
+    scene: Scene,
+    cameras: Cameras,
+    *,
+    background: Sequence[float] = (1.0, 1.0, 1.0),
+    light_dir: Sequence[float] = DEFAULT_LIGHT_DIR,
+    ambient: float = 0.35,
+    shadows: bool = True,
+    max_rays_per_launch: int = MAX_RAYS_PER_LAUNCH,
+) -> RenderOutput:
+    """Renders every camera, returning host numpy arrays.
+
+    All cameras go in one kernel launch of `N * H * W` rays (split into launches of at most
+    `max_rays_per_launch` rays, whole cameras each, so device memory stays bounded for any N).
+
+    Args:
+      scene: from `build_scene`.
+      cameras: `N` OpenCV cameras, poses `(N, 7)` wxyz_xyz `T_world_cam`; rays through pixel centres.
+      background: RGB in [0, 1] where a ray hits nothing.
+      light_dir: `(3,)` direction towards the (directional) light, normalised here.
+      ambient: ambient fraction in [0, 1]; the Lambert term gets weight `1 - ambient`.
+      shadows: cast one shadow ray per lit hit towards the light.
+      max_rays_per_launch: chunk size of the launch (rays).
+
+    Returns:
+      `RenderOutput` with `rgb (N, H, W, 3) uint8`, `depth (N, H, W) float32`, `mask (N, H, W) bool`,
+      `object_id (N, H, W) int32`.
+    """
+    intr, N, per_launch, cam_R, cam_t, params = _launch_all(
+        scene, cameras, background, light_dir, ambient, shadows, max_rays_per_launch
+    )
+    W, H = intr[4], intr[5]
+    rgb = np.empty((N, H, W, 3), np.uint8)
+    depth = np.empty((N, H, W), np.float32)
+    ids = np.empty((N, H, W), np.int32)
+    if N:
+        bufs = _wr.allocate_outputs(min(N, per_launch) * H * W, scene.device)
+        for first in range(0, N, per_launch):
+            n = min(per_launch, N - first)
+            _wr.launch_render(scene._warp, cam_R, cam_t, first, n, 0, outputs=bufs, **params)
+            m = n * H * W
+            rgb[first:first + n] = _wr.to_numpy(bufs[0])[:m].reshape(n, H, W, 3)
+            depth[first:first + n] = _wr.to_numpy(bufs[1])[:m].reshape(n, H, W)
+            ids[first:first + n] = _wr.to_numpy(bufs[2])[:m].reshape(n, H, W)
+    return RenderOutput(rgb=rgb, depth=depth, mask=ids == 0, object_id=ids)
+
+
+def render_warp(
+    scene: Scene,
+    cameras: Cameras,
+    *,
+    to_jax: bool = True,
+    background: Sequence[float] = (1.0, 1.0, 1.0),
+    light_dir: Sequence[float] = DEFAULT_LIGHT_DIR,
+    ambient: float = 0.35,
+    shadows: bool = True,
+    max_rays_per_launch: int = MAX_RAYS_PER_LAUNCH,
+) -> RenderOutput:
+    """As `render`, but the outputs stay on the scene's device (for GPU pipelines).
+
+    The full output is allocated on the device (`N * H * W * 8` bytes); launches are still chunked.
+    With `to_jax` the arrays are zero-copy jax arrays (`wp.to_jax`; `mask` is a jax bool array
+    computed from `object_id`); otherwise `rgb`, `depth`, `object_id` are warp arrays
+    (`(N*H*W, 3)`, `(N*H*W,)`, `(N*H*W,)`) and `mask` is None. Work is queued asynchronously:
+    call `block_until_ready` on the jax arrays (or `warp.synchronize`) before timing.
+
+    Args: as `render`, plus `to_jax`.
+    """
+    intr, N, per_launch, cam_R, cam_t, params = _launch_all(
+        scene, cameras, background, light_dir, ambient, shadows, max_rays_per_launch
+    )
+    W, H = intr[4], intr[5]
+    bufs = _wr.allocate_outputs(max(N, 1) * H * W, scene.device)
+    for first in range(0, N, per_launch):
+        n = min(per_launch, N - first)
+        _wr.launch_render(scene._warp, cam_R, cam_t, first, n, first * H * W, outputs=bufs, **params)
+    if not to_jax:
+        return RenderOutput(rgb=bufs[0], depth=bufs[1], mask=None, object_id=bufs[2])
+    m = N * H * W
+    rgb = _wr.to_jax(bufs[0])[:m].reshape(N, H, W, 3)
+    depth = _wr.to_jax(bufs[1])[:m].reshape(N, H, W)
+    ids = _wr.to_jax(bufs[2])[:m].reshape(N, H, W)
+    return RenderOutput(rgb=rgb, depth=depth, mask=ids == 0, object_id=ids)
+
+
+def _bench_object(n_subdiv: int = 5) -> trimesh.Trimesh:
+    """A bumpy ~20k-triangle sphere (icosphere subdiv 5: 20480 faces) with a spherical UV texture."""
+    from PIL import Image
+
+    mesh = trimesh.creation.icosphere(subdivisions=n_subdiv, radius=0.05)
+    v = np.asarray(mesh.vertices)
+    d = v / np.linalg.norm(v, axis=1, keepdims=True)
+    theta = np.arccos(np.clip(d[:, 2], -1, 1))
+    phi = np.arctan2(d[:, 1], d[:, 0])
+    r = 0.05 * (1.0 + 0.12 * np.sin(3 * theta) * np.cos(4 * phi))
+    verts = d * r[:, None] + np.array([0.0, 0.0, 0.06])
+    uv = np.stack([(phi + np.pi) / (2 * np.pi), 1.0 - theta / np.pi], axis=1)
+    yy, xx = np.mgrid[0:256, 0:512]
+    img = np.stack([(xx // 32 + yy // 32) % 2 * 180 + 40, xx / 2, 255 - yy], axis=-1).astype(np.uint8)
+    vis = trimesh.visual.TextureVisuals(uv=uv, image=Image.fromarray(img))
+    return trimesh.Trimesh(verts, mesh.faces, visual=vis, process=False)
+
+
+def bench_render(n_cameras: int = 1000, repeats: int = 5, device: str | None = None, size: int = 64) -> dict:
+    """Times `render` (host outputs) and `render_warp` (device outputs) on a ~20k-triangle textured object.
+
+    Cameras look at the object from a seeded random spread of positions (radius 0.25-0.45 m, above the
+    table). The first call (kernel compile, BVH warm-up) is excluded; the median of `repeats` is reported.
+
+    Returns:
+      dict with device, n_cameras, size, n_faces, rays, median seconds and rays/s for both paths.
+    """
+    import jax
+
+    from opgen_jax.geometry.se3 import look_at
+
+    device = device or _wr.default_device()
+    scene = build_scene(_bench_object(), table=True, device=device)
+    rng = np.random.default_rng(0)
+    az = rng.uniform(0, 2 * np.pi, n_cameras)
+    el = rng.uniform(np.deg2rad(15), np.deg2rad(75), n_cameras)
+    rad = rng.uniform(0.25, 0.45, n_cameras)
+    eye = np.stack([rad * np.cos(el) * np.cos(az), rad * np.cos(el) * np.sin(az), rad * np.sin(el)], 1)
+    target = np.array([0.0, 0.0, 0.06]) + rng.normal(0, 0.01, (n_cameras, 3))
+    poses = np.asarray(look_at(eye, target).wxyz_xyz)
+    cams = Cameras(poses=poses, intrinsics=Intrinsics.from_fov(60, size, size))
+
+    def timed(fn) -> list[float]:
+        fn()  # warm-up: compile and first launch
+        out = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - t0)
+        return out
+
+    def host():
+        render(scene, cams)
+
+    def dev():
+        o = render_warp(scene, cams, to_jax=False)
+        _wr.synchronize(device)
+        return o
+
+    t_host = timed(host)
+    t_dev = timed(dev)
+    rays = n_cameras * size * size
+    mask_frac = float(render(scene, Cameras(poses=poses[:16], intrinsics=cams.intrinsics)).mask.mean())
+    res = {
+        "device": device,
+        "device_name": _wr.device_name(device),
+        "jax_backend": jax.default_backend(),
+        "n_cameras": n_cameras,
+        "size": size,
+        "n_faces": int(len(scene.face_object_id)),
+        "rays": rays,
+        "object_pixel_fraction": mask_frac,
+        "host_median_s": float(np.median(t_host)),
+        "host_rays_per_s": rays / float(np.median(t_host)),
+        "device_median_s": float(np.median(t_dev)),
+        "device_rays_per_s": rays / float(np.median(t_dev)),
+        "host_times_s": t_host,
+        "device_times_s": t_dev,
+    }
+    return res
