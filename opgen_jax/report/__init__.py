@@ -1,1 +1,1 @@
-"""report."""
+"""Reports: tables, plots, image grids, videos."""

@@ -1,0 +1,7 @@
+# opgen_jax root config. The schema (types, defaults) is opgen_jax/config.py:OpgenConfig;
+# groups below set values. `opgen <command> key=value ...` overrides anything here.
+defaults:
+  - opgen_schema
+  - task: mug
+  - preset: auto
+  - _self_

@@ -1,0 +1,2 @@
+# Built-in procedural task 'mug' (opgen_jax/world/tasks.py).
+name: mug
