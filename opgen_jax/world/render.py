@@ -405,7 +405,7 @@ def _bench_object(n_subdiv: int = 5) -> trimesh.Trimesh:
 def bench_render(n_cameras: int = 1000, repeats: int = 5, device: str | None = None, size: int = 64) -> dict:
     """Times `render` (host outputs) and `render_warp` (device outputs) on a ~20k-triangle textured object.
 
-    Cameras look at the object from a seeded random spread of positions (radius 0.25-0.45 m, above the
+    Cameras look at the object from a seeded random spread of positions (radius 0.15-0.3 m, above the
     table). The first call (kernel compile, BVH warm-up) is excluded; the median of `repeats` is reported.
 
     Returns:
@@ -420,7 +420,7 @@ def bench_render(n_cameras: int = 1000, repeats: int = 5, device: str | None = N
     rng = np.random.default_rng(0)
     az = rng.uniform(0, 2 * np.pi, n_cameras)
     el = rng.uniform(np.deg2rad(15), np.deg2rad(75), n_cameras)
-    rad = rng.uniform(0.25, 0.45, n_cameras)
+    rad = rng.uniform(0.15, 0.3, n_cameras)
     eye = np.stack([rad * np.cos(el) * np.cos(az), rad * np.cos(el) * np.sin(az), rad * np.sin(el)], 1)
     target = np.array([0.0, 0.0, 0.06]) + rng.normal(0, 0.01, (n_cameras, 3))
     poses = np.asarray(look_at(eye, target).wxyz_xyz)

@@ -16,7 +16,8 @@ from opgen_jax.geometry.se3 import look_at
 from opgen_jax.world.render import build_scene, render, render_warp
 
 K = Intrinsics.from_fov(60, 64, 64)
-DEVICE = "cpu"
+# CPU by default (CI); OPGEN_TEST_WARP_DEVICE=cuda:0 runs the same oracles on the GPU machine.
+DEVICE = os.environ.get("OPGEN_TEST_WARP_DEVICE", "cpu")
 
 
 def cams_look_at(eyes, targets, intrinsics=K) -> Cameras:
