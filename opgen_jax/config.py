@@ -1,13 +1,12 @@
 """The root structured config: typed dataclasses that hydra composes (configs/ holds the groups).
 
 Library functions take the per-module dataclasses; only the CLI and the pipeline see the root.
-Field types use `typing` forms (Optional, List) because OmegaConf validates against them.
+OmegaConf validates overrides against these annotations.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Optional
 
 from opgen_jax.world.demonstrator import DemoConfig
 
@@ -25,8 +24,8 @@ class TaskConfig:
     """
 
     name: str = "mug"
-    mesh: Optional[str] = None  # noqa: UP045
-    scale: Optional[float] = None  # noqa: UP045
+    mesh: str | None = None
+    scale: float | None = None
 
 
 @dataclasses.dataclass
@@ -45,7 +44,7 @@ class OpgenConfig:
     task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
     demo: DemoConfig = dataclasses.field(default_factory=DemoConfig)
     preset_name: str = "smoke"
-    run_dir: Optional[str] = None  # noqa: UP045
+    run_dir: str | None = None
     seed: int = 0
     device: str = "auto"
 

@@ -11,7 +11,6 @@ position so the gripper is aligned before the last centimetres.
 from __future__ import annotations
 
 import dataclasses
-from typing import List, Optional
 
 import jax
 import jax.numpy as jnp
@@ -49,7 +48,7 @@ class DemoConfig:
     rotation_noise_deg: float = 3.0
     bow: float = 0.25
     wobble: float = 0.004
-    T_eef_cam: Optional[List[float]] = None  # noqa: UP006,UP045 - OmegaConf needs typing forms
+    T_eef_cam: list[float] | None = None
 
 
 def min_jerk(s: np.ndarray) -> np.ndarray:

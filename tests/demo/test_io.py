@@ -5,7 +5,14 @@ import numpy as np
 import pytest
 import zarr
 
-from opgen_jax.demo import Demo, compose_actions, label_actions, load_demo, save_demo, segment_bottleneck
+from opgen_jax.demo import (
+    Demo,
+    compose_actions,
+    label_actions,
+    load_demo,
+    save_demo,
+    segment_bottleneck,
+)
 from opgen_jax.errors import DemoError
 from opgen_jax.geometry import Intrinsics, look_at
 
