@@ -49,7 +49,7 @@ def compose_config(overrides: list[str]):
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from opgen_jax.config import register_configs
+    from opgen_jax.config import register_configs, to_library
 
     if not CONFIG_DIR.is_dir():
         raise ConfigError(f"config folder not found: {CONFIG_DIR} (install from a source checkout: "
@@ -62,7 +62,7 @@ def compose_config(overrides: list[str]):
             if cfg.preset_name == "auto":
                 preset = "paper" if _has_cuda() else "cpu"
                 cfg = compose(config_name="config", overrides=[*overrides, f"preset={preset}"])
-        return OmegaConf.to_object(cfg)
+        return to_library(OmegaConf.to_object(cfg))
     except (HydraException, OmegaConfBaseException, ValueError) as e:
         text = str(e).split("Config search path")[0]
         if e.__cause__ is not None:

@@ -7,10 +7,11 @@ OmegaConf validates overrides against these annotations.
 from __future__ import annotations
 
 import dataclasses
+import typing
 
 from opgen_jax.world.demonstrator import DemoConfig
 
-__all__ = ["TaskConfig", "OpgenConfig", "register_configs"]
+__all__ = ["TaskConfig", "OpgenConfig", "register_configs", "to_library"]
 
 
 @dataclasses.dataclass
@@ -54,4 +55,57 @@ def register_configs() -> None:
     from hydra.core.config_store import ConfigStore
 
     cs = ConfigStore.instance()
-    cs.store(name="opgen_schema", node=OpgenConfig)
+    cs.store(name="opgen_schema", node=_mirror(OpgenConfig))
+
+
+# --- frozen module configs under OmegaConf --------------------------------------------------
+# Several module configs are frozen dataclasses because they are static (hashed) arguments of
+# jitted functions. OmegaConf marks frozen dataclass nodes read-only, which would refuse every
+# command-line override. So the schema handed to hydra is a mutable mirror of each config class
+# (same names, types and defaults, built here once), and `to_library` turns the composed mirror
+# back into the library's own classes, lists into tuples where the field is a tuple.
+
+_MIRRORS: dict[type, type] = {}
+
+
+def _mirror(cls: type) -> type:
+    if cls in _MIRRORS:
+        return _MIRRORS[cls]
+    hints = typing.get_type_hints(cls)
+    fields = []
+    for f in dataclasses.fields(cls):
+        tp = hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            sub = _mirror(tp)
+            fields.append((f.name, sub, dataclasses.field(default_factory=sub)))
+            continue
+        if f.default is not dataclasses.MISSING:
+            default = dataclasses.field(default=f.default) if not isinstance(f.default, (list, dict)) else \
+                dataclasses.field(default_factory=lambda v=f.default: type(v)(v))
+        elif f.default_factory is not dataclasses.MISSING:
+            default = dataclasses.field(default_factory=f.default_factory)
+        else:
+            default = dataclasses.field()
+        fields.append((f.name, tp, default))
+    mirror = dataclasses.make_dataclass(cls.__name__, fields)
+    mirror.__doc__ = cls.__doc__
+    mirror.__opgen_original__ = cls
+    _MIRRORS[cls] = mirror
+    return mirror
+
+
+def to_library(obj):
+    """Converts a composed mirror config (from `OmegaConf.to_object`) into the library's classes."""
+    cls = getattr(type(obj), "__opgen_original__", None)
+    if cls is None:
+        return obj
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        v = to_library(getattr(obj, f.name))
+        if isinstance(v, list) and typing.get_origin(hints[f.name]) is tuple:
+            v = tuple(v)
+        elif isinstance(v, list) and any(typing.get_origin(a) is tuple for a in typing.get_args(hints[f.name])):
+            v = tuple(v)
+        kwargs[f.name] = v
+    return cls(**kwargs)

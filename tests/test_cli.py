@@ -1,0 +1,51 @@
+"""The `opgen` console script through a real subprocess: outputs on disk, one-line errors, exit 2."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from opgen_jax.demo import load_demo
+
+
+def opgen(*args, cwd=None):
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    return subprocess.run([sys.executable, "-m", "opgen_jax.cli", *args], capture_output=True, text=True,
+                          env=env, cwd=cwd, timeout=300)
+
+
+def test_demo_command_writes_demo_and_contact_sheet(tmp_path):
+    run = tmp_path / "run"
+    r = opgen("demo", "task=mug", f"run_dir={run}", "seed=1", "demo.image_size=32", "device=cpu")
+    assert r.returncode == 0, r.stderr
+    demo = load_demo(run / "demo" / "demo.zarr")
+    assert demo.images.shape[1:] == (32, 32, 3) and demo.task == "mug"
+    assert demo.masks[0].any()
+    png = run / "demo" / "contact_sheet.png"
+    assert png.stat().st_size > 1000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (run / "config.yaml").exists() and (run / "timings.json").exists()
+    assert not [p for p in run.rglob(".*tmp*")]  # no temporary left behind
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (("frobnicate",), "unknown command 'frobnicate'"),
+        (("demo", "task=teapot"), "Could not find 'task/teapot'"),
+        (("demo", "demo.fpss=3"), "demo.fpss"),
+        (("demo", "seed=abc"), "could not be converted to Integer"),
+        (("demo", "task=custom", "task.mesh=/nonexistent/mesh.obj"), "/nonexistent/mesh.obj"),
+    ],
+)
+def test_user_errors_are_one_line_exit_2(args, needle, tmp_path):
+    r = opgen(*args, f"run_dir={tmp_path / 'r'}")
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert needle in r.stderr
+    assert "Traceback" not in r.stderr
+    assert len([ln for ln in r.stderr.splitlines() if ln.startswith("opgen: error")]) == 1
+
+
+def test_help_lists_commands():
+    r = opgen("--help")
+    assert r.returncode == 0 and "demo" in r.stdout
