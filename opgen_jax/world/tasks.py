@@ -25,12 +25,12 @@ from opgen_jax.errors import AssetError, ConfigError
 from opgen_jax.world import assets as A
 from opgen_jax.world.task import PhysicsPart, Skill, Task, Workspace
 
-__all__ = ["TASK_NAMES", "get_task", "load_custom_task", "skill_from_grasp", "eef_quat"]
+__all__ = ["TASK_NAMES", "get_task", "load_custom_task", "skill_from_grasp", "eef_quat", "contact_sheet"]
 
 TASK_NAMES = ("drill", "mug", "plane", "coffee_pot", "bin", "fryer")
 
 FPS = 20.0
-THRESHOLD_MARGIN = 0.005  # bottleneck_threshold - (largest skill distance to the centre), m
+THRESHOLD_MARGIN = 0.002  # bottleneck_threshold - (largest skill distance to the centre), m
 WORKSPACE_GAP = 0.10  # workspace radius min - bottleneck_threshold, at least, m
 APPROACH_SPEED = 0.10  # m/s over the last centimetres before the grasp
 FINGER_MAX_OPENING = 0.08  # Franka hand
@@ -291,7 +291,7 @@ def _mug(s: float, seed: int) -> _Spec:
 
     def body_paint(p, n):
         az, z, r = _az_deg(p), p[:, 2] / s, np.hypot(p[:, 0], p[:, 1])
-        c = _rgb("#8fb996", len(p))  # back: sage green
+        c = _rgb("#3b6e8f", len(p))  # back: steel blue
         outer = r > r_out - wall / 2
         front = _front(p)
         c[front & outer] = A.hex_rgb("#f4efe6")  # front: cream
@@ -495,7 +495,7 @@ def _fryer(s: float, seed: int) -> _Spec:
         return c
 
     def drawer_paint(p, n):
-        x, y, z = p[:, 0] / s, p[:, 1] / s, p[:, 2] / s
+        y, z = p[:, 1] / s, p[:, 2] / s
         c = _rgb("#202020", len(p))
         trim = (np.abs(z - 0.123) < 0.003) | (np.abs(z - 0.027) < 0.003)
         c[trim & (y < y_front - 0.005)] = A.hex_rgb("#d4d4d4")
@@ -545,7 +545,7 @@ _BUILDERS = {
 
 
 def get_task(name: str, *, mesh_path: str | None = None, scale: float | None = None,
-             seed: int = 0) -> Task:
+             seed: int = 0, up: str = "z") -> Task:
     """Builds a task by name.
 
     Args:
@@ -554,6 +554,7 @@ def get_task(name: str, *, mesh_path: str | None = None, scale: float | None = N
       scale: built-in tasks: uniform size factor of the object (default 1; the approach and lift
         distances stay as they are). Custom: metres per mesh unit (default: fit 0.18 m).
       seed: seed of the colour grain (geometry and poses do not depend on it).
+      up: custom only: the mesh file's up axis, "z" or "y" (see `load_custom_task`).
 
     Returns:
       The `Task`; the same arguments give identical arrays.
@@ -567,7 +568,7 @@ def get_task(name: str, *, mesh_path: str | None = None, scale: float | None = N
     if name == "custom":
         if not mesh_path:
             raise ConfigError("task=custom needs a mesh file: add task.mesh=<path to .obj/.glb/.ply>")
-        return load_custom_task(mesh_path, scale=scale)
+        return load_custom_task(mesh_path, scale=scale, up=up)
     if name not in _BUILDERS:
         valid = ", ".join(TASK_NAMES + ("custom",))
         raise ConfigError(f"unknown task {name!r}; valid task names: {valid}")
@@ -665,3 +666,43 @@ def load_custom_task(path: str, *, target_size: float = 0.18, up: str = "z",
     success = {"lift_height": 0.05, "hold_s": 5.0, "grasp_width": width,
                "graspable": bool(width <= FINGER_MAX_OPENING)}
     return _finish(_Spec("custom", "grasp", mesh, grasp, approach, 0.10, physics, success, -90.0))
+
+
+def contact_sheet(names=TASK_NAMES, *, size: int = 128, elevation_deg: float = 35.0,
+                  distance: float = 0.5, device: str | None = None) -> np.ndarray:
+    """GT renders of tasks for a visual check: one row per task, four views 90 degrees apart
+    starting at the demo azimuth, then the wrist camera at the bottleneck.
+
+    Args:
+      names: task names.
+      size: tile side in pixels.
+      elevation_deg: elevation of the four orbit views.
+      distance: orbit radius around the object centre, m.
+      device: warp device (default: CUDA if available).
+
+    Returns:
+      `(len(names) * size, 5 * size, 3)` uint8 image.
+    """
+    import jax.numpy as jnp
+    import jaxlie
+
+    from opgen_jax.geometry import Cameras, Intrinsics, look_at
+    from opgen_jax.world.render import build_scene, render
+    from opgen_jax.world.task import default_T_eef_cam
+
+    rows = []
+    for name in names:
+        task = get_task(name)
+        c = np.asarray(task.object_center)
+        el = np.radians(elevation_deg)
+        az = np.radians(task.workspace.demo_azimuth_deg + 90.0 * np.arange(4))
+        eyes = c + distance * np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az),
+                                        np.full(4, np.sin(el))], axis=1)
+        orbit = look_at(jnp.asarray(eyes), jnp.asarray(np.broadcast_to(c, (4, 3)))).wxyz_xyz
+        wrist = (jaxlie.SE3(jnp.asarray(task.bottleneck, jnp.float32))
+                 @ jaxlie.SE3(jnp.asarray(default_T_eef_cam(), jnp.float32))).wxyz_xyz[None]
+        scene = build_scene(task.mesh, device=device)
+        a = render(scene, Cameras(poses=orbit, intrinsics=Intrinsics.from_fov(40.0, size, size))).rgb
+        b = render(scene, Cameras(poses=wrist, intrinsics=Intrinsics.from_fov(70.0, size, size))).rgb
+        rows.append(np.concatenate([*a, b[0]], axis=1))
+    return np.concatenate(rows, axis=0)
