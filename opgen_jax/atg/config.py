@@ -1,0 +1,72 @@
+"""Typed config of anchored trajectory generation (paper §III-D, Table II)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+__all__ = ["ATGConfig"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ATGConfig:
+    """Anchored trajectory generation. Defaults are the paper's scale (K = 20000 points).
+
+    Frozen (hashable) because it is a static argument of the jitted planner. Smoke-sized values:
+    `num_points=600, num_trajectories=8, num_seeds=4, num_waypoints=16, num_iters=80,
+    check_points=48`.
+
+    Attributes:
+      variant: one of `atg.VARIANTS`: "op", "no_vrf", "mp_only", "mp_vrf", "linear".
+      num_points: K, total poses over all trajectories (the paper's 20000).
+      num_trajectories: start poses sampled (n); dropped ones give their points to the others.
+      num_seeds: optimiser initialisations per start (straight line + lateral bows).
+      num_waypoints: k, waypoints of a planned path, endpoints included.
+      num_iters: Adam steps of the planner.
+      learning_rate: Adam step size (m per step, roughly), cosine-decayed to 10 %.
+      w_vel, w_acc: smoothness weights on the path's squared velocity / acceleration integrals.
+      w_collision: weight of the squared collision hinge on the SDF at the EEF spheres.
+      w_table: weight of the squared keep-above-table hinge.
+      w_rot: weight keeping the planner's rotation residuals small and smooth.
+      collision_margin: clearance (m) every EEF sphere must keep from the mesh.
+      plan_buffer: extra clearance (m) the optimiser aims for beyond the margin, so the exact
+        check of the resampled, re-oriented path passes.
+      table_height, table_margin: spheres must stay `table_margin` above `table_height` (m).
+      goal_exempt_radius: points within this distance (m) of the bottleneck are not collision-
+        checked: there the gripper is meant to be close to the object (pre-grasp).
+      bow_max: largest lateral bow (m) of the random initialisations.
+      num_anchors: anchors S_ap per trajectory, uniform in arc length (endpoints excluded).
+      vrf_perturb_deg: largest random rotation (deg) added after view re-focus.
+      start_perturb_deg: largest random rotation (deg) of the start orientations.
+      azimuth_range_deg: (lo, hi) azimuths of the starts, degrees about world +z from +x;
+        (0, 360) is omnidirectional; a centre c and half-width w is (c - w, c + w).
+      radius, elevation_deg: override the task's `Workspace` ranges when not None.
+      reseed_rounds: extra planning rounds (fresh seeds) for starts that failed.
+      check_points: poses per trajectory for the exact collision check before resampling.
+    """
+
+    variant: str = "op"
+    num_points: int = 20000
+    num_trajectories: int = 200
+    num_seeds: int = 8
+    num_waypoints: int = 32
+    num_iters: int = 200
+    learning_rate: float = 0.01
+    w_vel: float = 1.0
+    w_acc: float = 0.001
+    w_collision: float = 1.0e4
+    w_table: float = 1.0e4
+    w_rot: float = 0.1
+    collision_margin: float = 0.01
+    plan_buffer: float = 0.01
+    table_height: float = 0.0
+    table_margin: float = 0.005
+    goal_exempt_radius: float = 0.03
+    bow_max: float = 0.2
+    num_anchors: int = 8
+    vrf_perturb_deg: float = 5.0
+    start_perturb_deg: float = 5.0
+    azimuth_range_deg: tuple[float, float] = (0.0, 360.0)
+    radius: tuple[float, float] | None = None
+    elevation_deg: tuple[float, float] | None = None
+    reseed_rounds: int = 1
+    check_points: int = 128

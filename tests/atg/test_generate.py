@@ -1,0 +1,108 @@
+"""End-to-end ATG on a box between the starts and the bottleneck: clearance, focus, variants."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import jaxlie
+import numpy as np
+import pytest
+
+from opgen_jax.atg import ATGConfig, generate_trajectories
+from opgen_jax.collision import WarpMesh, bake_sdf, eef_sphere_centres, eef_spheres
+from opgen_jax.geometry import optical_axis_distance
+from opgen_jax.world.task import default_T_eef_cam
+
+from .scene import CENTRE, box_task
+
+# Starts behind the box (+y side), the bottleneck in front of it (-y): straight lines cross it.
+CFG = ATGConfig(
+    variant="op",
+    num_points=400,
+    num_trajectories=6,
+    num_seeds=4,
+    num_waypoints=16,
+    num_iters=80,
+    num_anchors=4,
+    check_points=48,
+    azimuth_range_deg=(60.0, 120.0),
+)
+T_EC = jaxlie.SE3(jnp.asarray(default_T_eef_cam(), jnp.float32))
+POSE_TOL = 1e-6  # endpoints are copied, not computed
+
+
+@pytest.fixture(scope="module")
+def scene():
+    task = box_task()
+    handle = WarpMesh(task.mesh, device="cpu")
+    return task, handle, bake_sdf(handle, voxel_size=0.01, padding=0.05)
+
+
+@pytest.fixture(scope="module")
+def runs(scene):
+    task, handle, sdf = scene
+    out = {}
+    for v in ("op", "linear", "mp_vrf"):
+        out[v] = generate_trajectories(jax.random.key(0), task, sdf, handle, dataclasses.replace(CFG, variant=v))
+    return out
+
+
+def test_op_clears_the_mesh_by_the_margin(scene, runs):
+    task, handle, _ = scene
+    traj, stats = runs["op"]
+    centres = np.asarray(eef_sphere_centres(jnp.asarray(traj.poses), eef_spheres()))
+    clear = handle.query(centres) - np.asarray(eef_spheres().radii)
+    far = np.linalg.norm(traj.poses[:, 4:] - task.bottleneck[4:], axis=-1) > CFG.goal_exempt_radius
+    assert far.mean() > 0.9
+    assert clear[far].min() >= CFG.collision_margin
+    assert stats["collision_fraction"] == 0.0 and stats["margin_violation_fraction"] == 0.0
+    assert np.all(centres[..., 2] - np.asarray(eef_spheres().radii) >= CFG.table_height)
+    assert stats["num_trajectories"] + stats["dropped"] == CFG.num_trajectories
+    assert stats["num_trajectories"] >= CFG.num_trajectories // 2
+
+
+def test_op_anchors_look_at_the_object(runs):
+    traj, _ = runs["op"]
+    A = traj.anchors.reshape(-1, 7)
+    assert traj.anchors.shape[1] == CFG.num_anchors
+    dist = np.asarray(optical_axis_distance(jaxlie.SE3(jnp.asarray(A)) @ T_EC, jnp.asarray(CENTRE)))
+    # After an exact re-focus only the perturbation (<= vrf_perturb_deg about the EEF origin)
+    # moves the axis: by at most (|p - c| + camera lever arm) * sin(angle).
+    r = np.linalg.norm(A[:, 4:] - CENTRE, axis=-1) + np.linalg.norm(default_T_eef_cam()[4:])
+    assert np.all(dist <= r * np.sin(np.deg2rad(CFG.vrf_perturb_deg)) + 1e-4)
+
+
+def test_linear_collides_op_does_not(runs):
+    assert runs["linear"][1]["collision_fraction"] > 0.0
+    assert runs["linear"][1]["dropped"] == 0  # linear keeps everything: no collision avoidance
+    assert runs["op"][1]["collision_fraction"] == 0.0
+
+
+def test_mp_vrf_rotates_more_abruptly_than_op(runs):
+    assert runs["mp_vrf"][1]["max_step_rotation_deg"] > runs["op"][1]["max_step_rotation_deg"]
+
+
+@pytest.mark.parametrize("variant", ["op", "linear", "mp_vrf"])
+def test_endpoints_exact_k_reached_and_smooth(scene, runs, variant):
+    task, _, _ = scene
+    traj, stats = runs[variant]
+    assert traj.poses.shape == (CFG.num_points, 7) and int(traj.episode_ends[-1]) == CFG.num_points
+    assert stats["num_points"] == CFG.num_points
+    steps = []
+    for j in range(traj.num_trajectories):
+        ep = traj.episode(j)
+        np.testing.assert_allclose(ep[0], traj.starts[j], atol=POSE_TOL)
+        np.testing.assert_allclose(ep[-1], task.bottleneck, atol=POSE_TOL)
+        steps.append(np.linalg.norm(np.diff(ep[:, 4:], axis=0), axis=-1))
+    # One step length for all trajectories (arc length / points), up to one point of rounding.
+    h = traj.lengths.sum() / (CFG.num_points - traj.num_trajectories)
+    steps = np.concatenate(steps)
+    assert steps.max() <= 1.2 * h and stats["max_step_length"] <= 1.2 * h
+    np.testing.assert_allclose(stats["mean_path_length"], traj.lengths.mean(), rtol=1e-6)
+
+
+def test_same_key_same_trajectories(scene, runs):
+    task, handle, sdf = scene
+    traj, _ = generate_trajectories(jax.random.key(0), task, sdf, handle, CFG)
+    np.testing.assert_array_equal(traj.poses, runs["op"][0].poses)
+    np.testing.assert_array_equal(traj.episode_ends, runs["op"][0].episode_ends)
