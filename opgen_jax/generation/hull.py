@@ -1,0 +1,306 @@
+"""`hull`: completion from the input frames by space carving, a table/workspace prior and symmetry.
+
+1. Carve a voxel grid (the workspace cube around the object centre): a voxel survives if, in every
+   input view where it is in frame, it projects inside the (slightly dilated) object mask and, with
+   RGB-D inputs, not in front of the observed surface (free space). Voxels below the table (z < 0)
+   or never in frame are empty.
+2. Symmetry completion. Five frames from one side leave the back unconstrained: the carve extends
+   behind the object along the viewing rays, while the front is pinned by the depth. Most
+   manipulated objects (mugs, pots, drills, bins) are close to mirror-symmetric about a vertical
+   plane through their centre, so the carve is intersected with its own mirror image through the
+   vertical plane through the object centre whose normal is the mean horizontal viewing direction
+   ("mirror_view"): the back is bounded by the mirrored front. The intersection can only remove
+   voxels, so for an object that is symmetric about that plane no true surface is lost. (A
+   symmetric extrusion would need the symmetry axis; the mirror needs only the centre and the
+   view direction, which the demo gives.) "mirror_side" mirrors left-right instead.
+3. Marching cubes (scikit-image) on the smoothed occupancy, largest component, then vertex colours
+   back-projected from the input views where the vertex is visible (z-buffer of the hull itself,
+   rendered with the GT renderer), weighted by how frontally each view sees it; unseen vertices
+   take the colour of the seen vertex nearest to their mirror image.
+4. Render the coloured mesh at the queries with the GT renderer, unlit: the baked colours already
+   hold the scene's (view-independent, Lambertian) shading.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+
+import cv2
+import jax
+import numpy as np
+import trimesh
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from opgen_jax.errors import GeneratorError
+from opgen_jax.generation.config import HullConfig
+from opgen_jax.generation.protocol import Generator, project, register_generator
+from opgen_jax.geometry import Cameras, Views
+
+__all__ = ["HullModel", "carve", "mirror_normal", "estimate_center", "hull_model", "render_hull", "make_hull"]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class HullModel:
+    """The completed object.
+
+    Attributes:
+      occupancy: `(R, R, R)` bool after symmetry completion, indexed `[ix, iy, iz]`.
+      carved: `(R, R, R)` bool raw carve (before symmetry).
+      origin: `(3,)` world centre of voxel `[0, 0, 0]`.
+      voxel: voxel edge (m).
+      center: `(3,)` object centre used for the bounds and the mirror plane.
+      normal: `(3,)` unit normal of the mirror plane (horizontal), or zeros without symmetry.
+      mesh: the vertex-coloured watertight mesh.
+    """
+
+    occupancy: np.ndarray
+    carved: np.ndarray
+    origin: np.ndarray
+    voxel: float
+    center: np.ndarray
+    normal: np.ndarray
+    mesh: trimesh.Trimesh
+
+    def contains(self, points: np.ndarray, *, raw: bool = False) -> np.ndarray:
+        """`(P,)` bool: the voxel containing each world point is occupied (False outside the grid)."""
+        occ = self.carved if raw else self.occupancy
+        idx = np.floor((np.asarray(points, np.float64) - self.origin) / self.voxel + 0.5).astype(np.int64)
+        R = occ.shape[0]
+        ok = np.all((idx >= 0) & (idx < R), axis=1)
+        out = np.zeros(len(idx), bool)
+        out[ok] = occ[idx[ok, 0], idx[ok, 1], idx[ok, 2]]
+        return out
+
+
+def estimate_center(views: Views) -> np.ndarray:
+    """Least-squares point nearest to all the input cameras' optical axes (they look at the object)."""
+    from opgen_jax.generation.protocol import cam_to_world
+
+    T = cam_to_world(np.asarray(views.cameras.poses))
+    A, b = np.zeros((3, 3)), np.zeros(3)
+    for Ti in T:
+        d = Ti[:3, 2]
+        P = np.eye(3) - np.outer(d, d)
+        A += P
+        b += P @ Ti[:3, 3]
+    return np.linalg.lstsq(A + 1e-9 * np.eye(3), b, rcond=None)[0]
+
+
+def mirror_normal(views: Views, center: np.ndarray, symmetry: str) -> np.ndarray:
+    """Unit horizontal normal of the mirror plane through `center` (zeros for "none")."""
+    if symmetry == "none":
+        return np.zeros(3)
+    d = np.asarray(center, np.float64) - np.asarray(views.cameras.poses, np.float64)[:, 4:7]
+    d[:, 2] = 0.0
+    d /= np.linalg.norm(d, axis=1, keepdims=True) + 1e-12
+    n = d.mean(axis=0)
+    n /= np.linalg.norm(n) + 1e-12
+    if symmetry == "mirror_side":
+        n = np.cross([0.0, 0.0, 1.0], n)
+    return n
+
+
+def carve(views: Views, center: np.ndarray, cfg: HullConfig) -> tuple[np.ndarray, np.ndarray, float]:
+    """Space carving of the workspace cube around `center` from masks (and depth).
+
+    Args:
+      views: `N` posed input views with masks (and optional depth).
+      center: `(3,)` centre of the carving cube.
+      cfg: grid size, bounds, tolerances.
+
+    Returns:
+      occupancy `(R, R, R)` bool, origin `(3,)` (centre of voxel 0), voxel edge (m).
+    """
+    R = int(cfg.resolution)
+    voxel = 2.0 * cfg.half_size / R
+    origin = np.asarray(center, np.float64) - cfg.half_size + 0.5 * voxel
+    ax = np.arange(R) * voxel
+    gx, gy, gz = np.meshgrid(origin[0] + ax, origin[1] + ax, origin[2] + ax, indexing="ij")
+    pts = np.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1)
+    occ = pts[:, 2] > -0.5 * voxel  # the table prior: nothing below z = 0
+    seen = np.zeros(len(pts), np.int32)
+    intr = views.cameras.intrinsics
+    H, W = intr.height, intr.width
+    uv, z = project(pts, np.asarray(views.cameras.poses), intr)
+    f = 0.5 * (intr.fx + intr.fy)
+    for i in range(len(views)):
+        pu = np.floor(uv[i, :, 0]).astype(np.int64)
+        pv = np.floor(uv[i, :, 1]).astype(np.int64)
+        in_frame = (z[i] > 1e-6) & (pu >= 0) & (pu < W) & (pv >= 0) & (pv < H)
+        pu, pv = np.clip(pu, 0, W - 1), np.clip(pv, 0, H - 1)
+        # A voxel survives if its projected footprint (half-diagonal, in pixels) reaches the mask:
+        # conservative at any distance, yet not fattened by a fixed dilation in far views.
+        outside = np.asarray(views.masks[i], np.uint8) == 0
+        dist = cv2.distanceTransform(outside.astype(np.uint8), cv2.DIST_L2, 5)  # px to the mask
+        reach = 0.87 * voxel * f / np.maximum(z[i], 1e-6) + 0.71 + cfg.mask_margin_px
+        keep = ~in_frame | (dist[pv, pu] <= reach)
+        if cfg.use_depth and views.depth is not None:
+            d = np.asarray(views.depth[i], np.float32)
+            d = np.where(d > 0, d, np.inf).astype(np.float32)
+            # the nearest surface over the neighbourhood: a voxel straddling a silhouette edge is
+            # tested against the object's depth, not the table's behind it
+            d_min = cv2.erode(d, np.ones((5, 5), np.uint8), borderType=cv2.BORDER_REPLICATE)
+            free = in_frame & (z[i] < d_min[pv, pu] - cfg.depth_margin - 0.87 * voxel)
+            keep &= ~free
+        occ &= keep
+        seen += in_frame
+    occ &= seen > 0
+    return occ.reshape(R, R, R), origin, voxel
+
+
+def _mirror(occ: np.ndarray, origin: np.ndarray, voxel: float, center: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Occupancy of the mirror image of `occ` through the plane (center, n), nearest voxel."""
+    R = occ.shape[0]
+    idx = np.stack(np.meshgrid(*(np.arange(R),) * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    p = origin + idx * voxel
+    p_m = p - 2.0 * ((p - center) @ n)[:, None] * n
+    j = np.floor((p_m - origin) / voxel + 0.5).astype(np.int64)
+    ok = np.all((j >= 0) & (j < R), axis=1)
+    out = np.zeros(len(p), bool)
+    out[ok] = occ[j[ok, 0], j[ok, 1], j[ok, 2]]
+    return out.reshape(occ.shape)
+
+
+def _largest_component(occ: np.ndarray) -> np.ndarray:
+    lab, n = ndimage.label(occ)
+    if n <= 1:
+        return occ
+    sizes = ndimage.sum(occ, lab, index=np.arange(1, n + 1))
+    return lab == (1 + int(np.argmax(sizes)))
+
+
+def _mesh_from_occupancy(occ: np.ndarray, origin: np.ndarray, voxel: float, sigma: float) -> trimesh.Trimesh:
+    from skimage.measure import marching_cubes
+
+    vol = np.pad(occ.astype(np.float32), 2)  # padding closes the surface at the grid's faces
+    if sigma > 0:
+        vol = ndimage.gaussian_filter(vol, sigma)
+    verts, faces, _, _ = marching_cubes(vol, level=0.5, spacing=(voxel,) * 3)
+    mesh = trimesh.Trimesh(verts + origin - 2 * voxel, faces[:, ::-1], process=True)
+    parts = mesh.split(only_watertight=False)
+    if len(parts) > 1:
+        mesh = max(parts, key=lambda m: abs(m.volume) if m.is_watertight else m.area * 1e-6)
+    if mesh.volume < 0:
+        mesh.invert()
+    return mesh
+
+
+def _vertex_colours(mesh: trimesh.Trimesh, views: Views, hull_depth: np.ndarray, cfg: HullConfig,
+                    voxel: float, center: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """`(V, 3)` uint8 vertex colours back-projected from the views where each vertex is visible."""
+    v = np.asarray(mesh.vertices)
+    normals = np.asarray(mesh.vertex_normals)
+    intr = views.cameras.intrinsics
+    H, W = intr.height, intr.width
+    poses = np.asarray(views.cameras.poses, np.float64)
+    uv, z = project(v, poses, intr)
+    acc = np.zeros((len(v), 3))
+    wsum = np.zeros(len(v))
+    r = max(0, int(cfg.color_erode_px))
+    kernel = np.ones((2 * r + 1, 2 * r + 1), np.uint8)
+    for i in range(len(views)):
+        pu = np.floor(uv[i, :, 0]).astype(np.int64)
+        pv = np.floor(uv[i, :, 1]).astype(np.int64)
+        ok = (z[i] > 1e-6) & (pu >= 0) & (pu < W) & (pv >= 0) & (pv < H)
+        pu, pv = np.clip(pu, 0, W - 1), np.clip(pv, 0, H - 1)
+        mask = cv2.erode(np.asarray(views.masks[i], np.uint8), kernel) > 0
+        vis = ok & mask[pv, pu] & (np.abs(z[i] - hull_depth[i][pv, pu]) < cfg.visibility_tol * voxel)
+        to_cam = poses[i, 4:7] - v
+        to_cam /= np.linalg.norm(to_cam, axis=1, keepdims=True) + 1e-12
+        # frontal views, and near views (more pixels per surface area), dominate the blend
+        scale = (intr.fx / np.maximum(z[i], 1e-6)) ** 2
+        w = np.where(vis, (np.maximum(np.sum(normals * to_cam, axis=1), 0.0) + 0.05) * scale, 0.0)
+        acc += w[:, None] * np.asarray(views.images[i], np.float64)[pv, pu]
+        wsum += w
+    seen = wsum > 0
+    colours = np.full((len(v), 3), 153.0)
+    colours[seen] = acc[seen] / wsum[seen, None]
+    if seen.any() and not seen.all():
+        q = v[~seen]
+        if np.any(n):
+            q = q - 2.0 * ((q - center) @ n)[:, None] * n
+        _, j = cKDTree(v[seen]).query(q)
+        colours[~seen] = colours[seen][j]
+    return np.clip(np.rint(colours), 0, 255).astype(np.uint8)
+
+
+def _inputs_digest(views: Views, center, cfg: HullConfig) -> str:
+    h = hashlib.sha1()
+    for a in (views.images, views.masks, views.cameras.poses, views.depth, center):
+        if a is not None:
+            h.update(np.ascontiguousarray(np.asarray(a)).tobytes())
+    h.update(repr(dataclasses.asdict(cfg)).encode())
+    return h.hexdigest()
+
+
+_MODEL_CACHE: dict[str, HullModel] = {}
+
+
+def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = None,
+               device: str | None = None) -> HullModel:
+    """Carves, completes, meshes and colours the object seen in `views` (memoised on the inputs).
+
+    Args:
+      views: the posed input frames (masks required; depth used when present and `cfg.use_depth`).
+      cfg: hull options.
+      center: `(3,)` object centre (bounds and mirror plane); default: the point nearest to the
+        inputs' optical axes.
+      device: warp device for the z-buffer renders.
+
+    Returns:
+      The `HullModel`.
+
+    Raises:
+      GeneratorError: the carve is empty (masks empty, or the object outside the workspace cube).
+    """
+    from opgen_jax.world.render import build_scene, render
+
+    center = estimate_center(views) if center is None else np.asarray(center, np.float64)
+    digest = _inputs_digest(views, center, cfg)
+    if digest in _MODEL_CACHE:
+        return _MODEL_CACHE[digest]
+    carved, origin, voxel = carve(views, center, cfg)
+    if not carved.any():
+        raise GeneratorError(
+            "generator 'hull': space carving left no voxel; check the input masks and that the object lies "
+            f"within generation.hull.half_size={cfg.half_size} m of the centre {np.round(center, 3).tolist()}"
+        )
+    n = mirror_normal(views, center, cfg.symmetry)
+    occ = carved & _mirror(carved, origin, voxel, center, n) if np.any(n) else carved
+    if not occ.any():  # the object is far from symmetric about that plane: keep the raw carve
+        occ = carved
+    occ = _largest_component(occ)
+    mesh = _mesh_from_occupancy(occ, origin, voxel, cfg.smooth_sigma)
+    scene = build_scene(mesh, table=False, device=device)
+    hull_depth = render(scene, views.cameras, shadows=False).depth
+    colours = _vertex_colours(mesh, views, hull_depth, cfg, voxel, center, n)
+    mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.concatenate(
+        [colours, np.full((len(colours), 1), 255, np.uint8)], axis=1))
+    model = HullModel(occupancy=occ, carved=carved, origin=origin, voxel=voxel, center=center, normal=n, mesh=mesh)
+    _MODEL_CACHE.clear()  # one entry: a stage asks for the same inputs' model a few times
+    _MODEL_CACHE[digest] = model
+    return model
+
+
+def render_hull(model: HullModel, cameras: Cameras, *, background=(1.0, 1.0, 1.0),
+                device: str | None = None) -> Views:
+    """The coloured hull seen from `cameras` (unlit GT renderer, no table)."""
+    from opgen_jax.world.render import build_scene, render
+
+    scene = build_scene(model.mesh, table=False, device=device)
+    out = render(scene, cameras, background=tuple(background), ambient=1.0, shadows=False)
+    return out.to_views(cameras)
+
+
+@register_generator("hull")
+def make_hull(cfg, *, task=None, device: str | None = None) -> Generator:
+    center = None if task is None else np.asarray(task.object_center, np.float64)
+
+    def generate(inputs: Views, queries: Cameras, key: jax.Array) -> Views:
+        del key  # deterministic
+        model = hull_model(inputs, cfg.hull, center=center, device=device)
+        return render_hull(model, queries, background=cfg.background, device=device)
+
+    return Generator("hull", generate)

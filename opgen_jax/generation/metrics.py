@@ -1,0 +1,117 @@
+"""View-quality metrics: PSNR and SSIM against GT views, overall and per azimuth bin around the demo."""
+
+from __future__ import annotations
+
+import numpy as np
+from skimage.metrics import structural_similarity
+
+from opgen_jax.generation.spiral import azimuth_deg
+
+__all__ = ["psnr", "ssim", "azimuth_bins", "view_metrics", "chamfer"]
+
+_MAX_PSNR = 100.0  # identical images: finite, so JSON stays numeric
+
+
+def psnr(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """`(N,)` PSNR in dB of uint8 images `(N, H, W, 3)` (peak 255; capped at 100 dB)."""
+    d = np.asarray(pred, np.float64) - np.asarray(gt, np.float64)
+    mse = np.mean(d.reshape(d.shape[0], -1) ** 2, axis=1)
+    with np.errstate(divide="ignore"):
+        val = 10.0 * np.log10(255.0**2 / mse)
+    return np.minimum(val, _MAX_PSNR)
+
+
+def ssim(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """`(N,)` SSIM (scikit-image, Gaussian-free 7x7 windows, RGB as channels) of uint8 images."""
+    pred, gt = np.asarray(pred, np.uint8), np.asarray(gt, np.uint8)
+    win = min(7, pred.shape[1], pred.shape[2])
+    win -= 1 - win % 2  # odd
+    return np.array([
+        structural_similarity(p, g, channel_axis=-1, data_range=255, win_size=win) for p, g in zip(pred, gt, strict=True)
+    ])
+
+
+def azimuth_bins(rel_azimuth_deg: np.ndarray, n_bins: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Bin index of each relative azimuth; bin 0 is centred on 0° (the demo's side).
+
+    Returns:
+      bins `(N,)` int in [0, n_bins), edges `(n_bins + 1,)` degrees from `-w/2` to `360 - w/2`.
+    """
+    w = 360.0 / n_bins
+    rel = np.mod(np.asarray(rel_azimuth_deg, np.float64) + 0.5 * w, 360.0)
+    bins = np.minimum((rel // w).astype(np.int64), n_bins - 1)
+    return bins, np.arange(n_bins + 1) * w - 0.5 * w
+
+
+def view_metrics(
+    pred_images: np.ndarray,
+    gt_images: np.ndarray,
+    cam_poses: np.ndarray,
+    object_center: np.ndarray,
+    demo_azimuth_deg: float,
+    n_bins: int = 8,
+) -> dict:
+    """PSNR and SSIM of predicted vs GT views, overall and per azimuth bin relative to the demo.
+
+    Azimuths are of the camera centres about `object_center` (about +z from +x), taken relative to
+    `demo_azimuth_deg`; bin k covers `[k w - w/2, k w + w/2)` with `w = 360 / n_bins`, so bin 0 is
+    the demo's side and bin `n_bins // 2` the opposite side. Empty bins are NaN.
+
+    Args:
+      pred_images: `(N, H, W, 3)` uint8.
+      gt_images: `(N, H, W, 3)` uint8.
+      cam_poses: `(N, 7)` wxyz_xyz poses of the views.
+      object_center: `(3,)` world.
+      demo_azimuth_deg: azimuth of the demo's view direction (degrees).
+      n_bins: number of azimuth bins.
+
+    Returns:
+      dict with `psnr`, `ssim` (means over views), `psnr_by_azimuth`, `ssim_by_azimuth` (lists of
+      `n_bins`), `count_by_azimuth`, `bin_edges_deg` (`n_bins + 1`), `bin_centers_deg`,
+      `ssim_opposite`, `psnr_opposite` (the bin centred on 180°, when `n_bins` is even), `n_views`.
+    """
+    pred_images, gt_images = np.asarray(pred_images), np.asarray(gt_images)
+    if pred_images.shape != gt_images.shape:
+        raise ValueError(f"pred_images {pred_images.shape} and gt_images {gt_images.shape} differ in shape")
+    p, s = psnr(pred_images, gt_images), ssim(pred_images, gt_images)
+    rel = azimuth_deg(cam_poses, object_center) - float(demo_azimuth_deg)
+    bins, edges = azimuth_bins(rel, n_bins)
+    counts = np.bincount(bins, minlength=n_bins)
+
+    def by_bin(x):
+        return [float(x[bins == k].mean()) if counts[k] else float("nan") for k in range(n_bins)]
+
+    out = {
+        "psnr": float(p.mean()),
+        "ssim": float(s.mean()),
+        "psnr_by_azimuth": by_bin(p),
+        "ssim_by_azimuth": by_bin(s),
+        "count_by_azimuth": counts.tolist(),
+        "bin_edges_deg": edges.tolist(),
+        "bin_centers_deg": (edges[:-1] + 0.5 * (360.0 / n_bins)).tolist(),
+        "n_views": int(len(p)),
+    }
+    if n_bins % 2 == 0:
+        out["ssim_opposite"] = out["ssim_by_azimuth"][n_bins // 2]
+        out["psnr_opposite"] = out["psnr_by_azimuth"][n_bins // 2]
+    return out
+
+
+def chamfer(mesh_a, mesh_b, n_points: int = 20000, seed: int = 0) -> float:
+    """Symmetric Chamfer distance (m): mean of the two mean nearest-neighbour distances between
+    `n_points` surface samples of each mesh (trimesh sampling, scipy cKDTree).
+
+    Uses `opgen_jax.mesh.chamfer_distance` when that module provides it.
+    """
+    try:
+        from opgen_jax.mesh import chamfer_distance  # type: ignore[attr-defined]
+    except ImportError:
+        chamfer_distance = None
+    if chamfer_distance is not None:
+        return float(chamfer_distance(mesh_a, mesh_b))
+    import trimesh
+    from scipy.spatial import cKDTree
+
+    a, _ = trimesh.sample.sample_surface(mesh_a, n_points, seed=seed)
+    b, _ = trimesh.sample.sample_surface(mesh_b, n_points, seed=seed + 1)
+    return float(0.5 * (cKDTree(b).query(a)[0].mean() + cKDTree(a).query(b)[0].mean()))

@@ -1,0 +1,149 @@
+"""The generator protocol and registry: `generate(inputs: Views, queries: Cameras, key) -> Views`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from opgen_jax.errors import ConfigError
+from opgen_jax.geometry import Cameras, Intrinsics, Views
+
+__all__ = [
+    "Generator",
+    "register_generator",
+    "get_generator",
+    "generator_names",
+    "cam_to_world",
+    "project",
+    "composite",
+    "nearest_views",
+]
+
+
+class Generator(NamedTuple):
+    """A novel-view generator.
+
+    Attributes:
+      name: registry name.
+      generate: `generate(inputs, queries, key) -> Views`: from posed input views, the object seen
+        from the query cameras. Pure in its arguments (given the generator's config and task).
+      any_pose: True if the output views are at the query poses (oracle, hull, pcd, external);
+        False if the generator returns its own fixed set of views whatever the queries are
+        (scan: its hemisphere; partial: the inputs).
+    """
+
+    name: str
+    generate: Callable[[Views, Cameras, jax.Array], Views]
+    any_pose: bool = True
+
+
+Factory = Callable[..., Generator]
+_REGISTRY: dict[str, Factory] = {}
+
+
+def register_generator(name: str) -> Callable[[Factory], Factory]:
+    """Decorator: registers `factory(cfg: GenerationConfig, *, task, device) -> Generator` as `name`."""
+
+    def deco(factory: Factory) -> Factory:
+        _REGISTRY[name] = factory
+        return factory
+
+    return deco
+
+
+def _load_backends() -> None:
+    # Imported here, not at module import, so the registry module has no heavy imports and the
+    # backends can import it without a cycle.
+    from opgen_jax.generation import external, hull, oracle, partial, pcd, scan  # noqa: F401
+
+
+def generator_names() -> tuple[str, ...]:
+    """The registered generator names, sorted."""
+    _load_backends()
+    return tuple(sorted(_REGISTRY))
+
+
+def get_generator(name: str, cfg, *, task=None, device: str | None = None) -> Generator:
+    """The generator `name` built from its config.
+
+    Args:
+      name: one of `generator_names()`.
+      cfg: the `GenerationConfig` (each backend reads its own sub-config).
+      task: the `Task`; required by the generators that see the true object (oracle, scan).
+      device: warp device of the renderers ("cpu", "cuda:0"), default the best available.
+
+    Raises:
+      ConfigError: unknown name (the message lists the valid ones), or a missing requirement.
+    """
+    _load_backends()
+    if name not in _REGISTRY:
+        raise ConfigError(f"unknown generator {name!r}; valid generators: {', '.join(sorted(_REGISTRY))}")
+    return _REGISTRY[name](cfg, task=task, device=device)
+
+
+def cam_to_world(poses: np.ndarray) -> np.ndarray:
+    """`(N, 7)` wxyz_xyz `T_world_cam` -> `(N, 4, 4)` float64 camera-to-world matrices (OpenCV)."""
+    poses = np.asarray(poses, np.float64).reshape(-1, 7)
+    T = np.tile(np.eye(4), (len(poses), 1, 1))
+    if len(poses):
+        T[:, :3, :3] = Rotation.from_quat(poses[:, :4], scalar_first=True).as_matrix()
+        T[:, :3, 3] = poses[:, 4:7]
+    return T
+
+
+def project(points: np.ndarray, poses: np.ndarray, intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """Pinhole projection of world points into every camera.
+
+    Args:
+      points: `(P, 3)` world points.
+      poses: `(N, 7)` wxyz_xyz `T_world_cam`.
+      intrinsics: shared intrinsics.
+
+    Returns:
+      uv `(N, P, 2)` continuous pixel coordinates (pixel centres at integer + 0.5), z `(N, P)`
+      depth along the optical axis (<= 0 behind the camera).
+    """
+    T = cam_to_world(poses)
+    R, t = T[:, :3, :3], T[:, :3, 3]
+    p_cam = np.einsum("nji,npj->npi", R, np.asarray(points, np.float64)[None] - t[:, None])
+    z = p_cam[..., 2]
+    zs = np.where(np.abs(z) < 1e-9, 1e-9, z)
+    u = intrinsics.fx * p_cam[..., 0] / zs + intrinsics.cx
+    v = intrinsics.fy * p_cam[..., 1] / zs + intrinsics.cy
+    return np.stack([u, v], axis=-1), z
+
+
+def composite(images: np.ndarray, masks: np.ndarray, background=(1.0, 1.0, 1.0)) -> np.ndarray:
+    """Object pixels over a constant background: `(N, H, W, 3)` uint8 from images and masks.
+
+    Metrics and figures compare objects this way, because a radiance field (and most generators)
+    reproduce the object alone, not the table around it.
+    """
+    bg = np.round(np.clip(np.asarray(background, np.float64), 0, 1) * 255).astype(np.uint8)
+    return np.where(np.asarray(masks, bool)[..., None], np.asarray(images, np.uint8), bg)
+
+
+def nearest_views(views: Views, cameras: Cameras, center: np.ndarray) -> Views:
+    """For each camera, the view whose direction from `center` is closest in angle (a crude
+    renderer for generators tied to their own views, e.g. `partial`).
+
+    The chosen images are resized to the cameras' size when they differ.
+    """
+    import cv2
+
+    c = np.asarray(center, np.float64)
+    a = np.asarray(views.cameras.poses, np.float64)[:, 4:7] - c
+    b = np.asarray(cameras.poses, np.float64)[:, 4:7] - c
+    a /= np.linalg.norm(a, axis=1, keepdims=True) + 1e-12
+    b /= np.linalg.norm(b, axis=1, keepdims=True) + 1e-12
+    idx = np.argmax(b @ a.T, axis=1)
+    imgs, masks = np.asarray(views.images)[idx], np.asarray(views.masks)[idx]
+    W, H = cameras.intrinsics.width, cameras.intrinsics.height
+    if imgs.shape[1:3] != (H, W):
+        imgs = np.stack([cv2.resize(im, (W, H), interpolation=cv2.INTER_AREA) for im in imgs])
+        masks = np.stack([cv2.resize(m.astype(np.uint8), (W, H), interpolation=cv2.INTER_NEAREST) > 0 for m in masks])
+    return Views(images=imgs, masks=masks, cameras=cameras, depth=None)
