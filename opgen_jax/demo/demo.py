@@ -10,10 +10,13 @@ from flax import struct
 
 from opgen_jax.geometry import Intrinsics, compose_pose6, relative, se3_to_pose6
 
-__all__ = ["Demo", "segment_bottleneck", "label_actions", "compose_actions", "GRIPPER_RADIUS"]
+__all__ = ["Demo", "segment_bottleneck", "label_actions", "compose_actions", "segment_object", "GRIPPER_RADIUS", "SEGMENT_BACKGROUND"]
 
 # DESIGN.md §2: the gripper label is 1 ("close / execute the skill") within 1 cm of the bottleneck.
 GRIPPER_RADIUS = 0.01
+# The policy sees the target object alone on a constant background, as the paper's XMem
+# segmentation gives it (§III-B), in training and at test time alike.
+SEGMENT_BACKGROUND = (0, 0, 0)
 
 
 @struct.dataclass
@@ -106,3 +109,9 @@ def compose_actions(start: np.ndarray, actions: np.ndarray) -> np.ndarray:
         T0 = jaxlie.SE3(jnp.asarray(np.asarray(start, np.float64)))
         poses = compose_pose6(T0, jnp.asarray(np.asarray(actions, np.float64)[:, :6]))
         return np.asarray(poses.wxyz_xyz)
+
+
+def segment_object(images: np.ndarray, masks: np.ndarray, background=SEGMENT_BACKGROUND) -> np.ndarray:
+    """`(..., H, W, 3)` uint8 images with every pixel outside `masks` set to `background`."""
+    bg = np.asarray(background, np.uint8)
+    return np.where(np.asarray(masks)[..., None], np.asarray(images, np.uint8), bg)

@@ -1,0 +1,105 @@
+"""The augmentation stage: camera poses, batched rendering, labels, oversampling -> dataset.zarr."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+from tqdm.auto import tqdm
+
+from opgen_jax.augment.config import AugmentConfig
+from opgen_jax.augment.dataset import save_dataset
+from opgen_jax.augment.labels import action_chunks, gripper_labels, oversampling_weights
+from opgen_jax.geometry import Cameras, Intrinsics, as_se3
+
+__all__ = ["RenderFn", "camera_poses", "render_in_batches", "build_dataset"]
+
+RenderFn = Callable[[Cameras], np.ndarray]
+"""`render_fn(cameras) -> (N, H, W, 3) uint8` images of the segmented object."""
+
+
+def camera_poses(eef_poses: np.ndarray, T_eef_cam: np.ndarray) -> np.ndarray:
+    """`(K, 7)` camera poses `T_world_cam = T_world_eef @ T_eef_cam` (paper: C_i^aug)."""
+    T = as_se3(jnp.asarray(eef_poses, jnp.float32)) @ as_se3(jnp.asarray(T_eef_cam, jnp.float32))
+    return np.asarray(T.wxyz_xyz)
+
+
+def render_in_batches(render_fn: RenderFn, cam_poses: np.ndarray, intrinsics: Intrinsics, batch: int,
+                      *, progress: bool = True, desc: str = "render") -> np.ndarray:
+    """Renders `(K, 7)` camera poses in batches of `batch`; `(K, H, W, 3)` uint8."""
+    K = len(cam_poses)
+    out = np.empty((K, intrinsics.height, intrinsics.width, 3), np.uint8)
+    with tqdm(total=K, desc=desc, unit="img", disable=not progress, leave=False) as bar:
+        for s in range(0, K, batch):
+            e = min(K, s + batch)
+            out[s:e] = np.asarray(render_fn(Cameras(poses=jnp.asarray(cam_poses[s:e]), intrinsics=intrinsics)))
+            bar.update(e - s)
+    return out
+
+
+def build_dataset(
+    out_path: str | os.PathLike,
+    eef_poses: np.ndarray,
+    episode_ends: np.ndarray,
+    *,
+    bottleneck: np.ndarray,
+    T_eef_cam: np.ndarray,
+    intrinsics: Intrinsics,
+    render_fn: RenderFn | None,
+    cfg: AugmentConfig,
+    images: np.ndarray | None = None,
+    attrs: dict | None = None,
+    progress: bool = True,
+) -> dict:
+    """Renders and labels trajectories into a diffusion_policy-layout dataset (DESIGN.md §4).
+
+    Args:
+      out_path: the `dataset.zarr` to write (atomically).
+      eef_poses: `(K, 7)` EEF poses, episodes concatenated, each ending at the bottleneck.
+      episode_ends: `(E,)` cumulative ends.
+      bottleneck: `(7,)` bottleneck EEF pose.
+      T_eef_cam: `(7,)` camera calibration.
+      intrinsics: camera intrinsics of the rendered images.
+      render_fn: renders segmented images at camera poses; unused when `images` is given.
+      cfg: labelling and oversampling options.
+      images: `(K, H, W, 3)` images already at hand (the demo's own frames for `no_aug`).
+      attrs: extra metadata for the store.
+
+    Returns:
+      Summary: num_points, num_episodes, near_fraction (before oversampling), near_mass (after).
+    """
+    eef_poses = np.asarray(eef_poses, np.float64)
+    episode_ends = np.asarray(episode_ends, np.int64)
+    cam = camera_poses(eef_poses, T_eef_cam)
+    if images is None:
+        if render_fn is None:
+            raise ValueError("build_dataset needs render_fn or images")
+        images = render_in_batches(render_fn, cam, intrinsics, cfg.render_batch, progress=progress)
+    g = gripper_labels(eef_poses, bottleneck, cfg.gripper_radius)
+    chunks = action_chunks(eef_poses, episode_ends, g, cfg.horizon)
+    w = oversampling_weights(g > 0.5, cfg.oversample_fraction)
+    meta = {
+        "num_points": int(len(eef_poses)),
+        "horizon": int(cfg.horizon),
+        "gripper_radius": float(cfg.gripper_radius),
+        "oversample_fraction": float(cfg.oversample_fraction),
+        "intrinsics": intrinsics.to_dict(),
+        "T_eef_cam": np.asarray(T_eef_cam, np.float64).tolist(),
+        "bottleneck": np.asarray(bottleneck, np.float64).tolist(),
+        **(attrs or {}),
+    }
+    save_dataset(
+        Path(out_path), img=np.asarray(images, np.uint8), action=chunks,
+        eef_pose=eef_poses.astype(np.float32), cam_pose=cam.astype(np.float32), gripper=g,
+        weight=w, episode_ends=episode_ends, attrs=meta,
+    )
+    near = g > 0.5
+    return {
+        "num_points": int(len(eef_poses)),
+        "num_episodes": int(len(episode_ends)),
+        "near_fraction": float(near.mean()),
+        "near_mass": float((w * near).sum() / w.sum()),
+    }
