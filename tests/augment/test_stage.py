@@ -1,6 +1,5 @@
 """Augmentation: labels compose back to the trajectories, chunks, gripper balance, the dataset."""
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -26,8 +25,8 @@ def straight_episodes(n_ep=3, length=(9, 14, 20), seed=0):
         eye = np.array([0.35 * np.cos(2.0 * i), 0.35 * np.sin(2.0 * i), 0.25]) + rng.normal(0, 0.01, 3)
         start = look_at(jnp.asarray(eye), jnp.asarray(task.object_center))
         t = jnp.linspace(0.0, 1.0, length[i])
-        T = slerp(jax.tree.map(lambda x: jnp.broadcast_to(x, (length[i], 7)), start),
-                  jax.tree.map(lambda x: jnp.broadcast_to(x, (length[i], 7)), type(start)(goal)), t)
+        n = length[i]
+        T = slerp(type(start)(jnp.broadcast_to(start.wxyz_xyz, (n, 7))), type(start)(jnp.broadcast_to(goal, (n, 7))), t)
         poses.append(np.asarray(T.wxyz_xyz, np.float64))
     ends = np.cumsum([len(p) for p in poses])
     return task, np.concatenate(poses), ends
