@@ -1,0 +1,304 @@
+"""Batched closed-loop rollouts: render all views, call the policy once, execute 4 actions, re-plan."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+import jaxlie
+import numpy as np
+import trimesh
+
+from opgen_jax.collision import EEFSpheres, WarpMesh, eef_sphere_centres, eef_spheres
+from opgen_jax.errors import ConfigError
+from opgen_jax.evaluate.simulator import Simulator
+from opgen_jax.geometry import pose6_to_se3, relative, rotation_angle, se3_to_pose6, slerp
+
+__all__ = ["PolicyFn", "RolloutResult", "CollisionChecker", "rollout", "oracle_policy", "advance"]
+
+PolicyFn = Callable[[np.ndarray, jax.Array], jax.Array]
+"""`policy_fn(images (N, H, W, 3) uint8, key) -> (N, A, 7)` relative EEF actions
+[t, angle-axis, gripper] in the EEF frame (e.g. `Policy.act`)."""
+
+
+@dataclasses.dataclass
+class RolloutResult:
+    """Outcome of `N` rollouts (numpy arrays).
+
+    Attributes:
+      success: `(N,)` bool: closed within `success_radius` of the bottleneck.
+      closed: `(N,)` bool: the policy commanded close (else the step limit ended it).
+      distance: `(N,)` to-go distance, m: EEF position to bottleneck position at the stop.
+      angle_deg: `(N,)` rotation error to the bottleneck at the stop, degrees.
+      steps: `(N,)` motion steps executed (20 Hz actions).
+      collision: `(N,)` bool: an EEF sphere penetrated the true object or the table at some pose.
+      first_collision_step: `(N,)` step index of the first colliding pose, -1 if none.
+      out_of_view: `(N,)` observed frames whose object mask was (nearly) empty.
+      frames: `(N,)` frames observed (one per control cycle).
+      final_poses: `(N, 7)` wxyz_xyz EEF pose at the stop.
+      trajectory: `(N, max_steps + 1, 7)` EEF poses per step (padded with the final pose), or None.
+      timings: seconds spent rendering, in the policy, integrating and checking collisions.
+    """
+
+    success: np.ndarray
+    closed: np.ndarray
+    distance: np.ndarray
+    angle_deg: np.ndarray
+    steps: np.ndarray
+    collision: np.ndarray
+    first_collision_step: np.ndarray
+    out_of_view: np.ndarray
+    frames: np.ndarray
+    final_poses: np.ndarray
+    trajectory: np.ndarray | None = None
+    timings: dict = dataclasses.field(default_factory=dict)
+
+
+class CollisionChecker:
+    """Exact EEF-sphere collision test against the TRUE object mesh (warp) and the table z = 0.
+
+    Args:
+      mesh: the true object, world frame.
+      spheres: the EEF sphere model, default `eef_spheres()`.
+      margin: penetration depth (m) beyond which a sphere counts as colliding.
+      table: also test the table plane z = 0.
+      device: warp device.
+    """
+
+    def __init__(
+        self,
+        mesh: trimesh.Trimesh,
+        spheres: EEFSpheres | None = None,
+        *,
+        margin: float = 0.001,
+        table: bool = True,
+        device: str | None = None,
+    ):
+        self.warp_mesh = WarpMesh(mesh, device=device)
+        self.spheres = spheres if spheres is not None else eef_spheres()
+        self.radii = np.asarray(self.spheres.radii, np.float32)
+        self.margin = float(margin)
+        self.table = table
+        self._centres = jax.jit(lambda p: eef_sphere_centres(jaxlie.SE3(p), self.spheres))
+
+    def clearance(self, eef_poses: np.ndarray) -> np.ndarray:
+        """`(M, 7)` EEF poses -> `(M,)` smallest sphere clearance over object and table, m."""
+        poses = np.asarray(eef_poses, np.float32).reshape(-1, 7)
+        if len(poses) == 0:
+            return np.zeros(0, np.float32)
+        c = np.asarray(self._centres(jnp.asarray(poses)))  # (M, S, 3)
+        clear = self.warp_mesh.query(c) - self.radii
+        if self.table:
+            clear = np.minimum(clear, c[..., 2] - self.radii)
+        return clear.min(axis=-1)
+
+    def collides(self, eef_poses: np.ndarray) -> np.ndarray:
+        """`(M, 7)` EEF poses -> `(M,)` bool, penetration deeper than `margin`."""
+        return self.clearance(eef_poses) < -self.margin
+
+
+def _advance_one(E, actions, steps, done, max_steps, threshold):
+    """Executes up to `A` actions of one rollout kinematically; stops at close or at the step limit.
+
+    A close command (gripper > threshold) ends the rollout at the CURRENT pose: the action label
+    g_i refers to pose E_i (DESIGN.md §2), so its motion part is not executed.
+    """
+
+    def step(carry, a):
+        E, steps, done, closed = carry
+        close = a[6] > threshold
+        stop_now = (~done) & close
+        move = (~done) & (~close)
+        E_next = jaxlie.SE3(E) @ pose6_to_se3(a[:6])
+        E = jnp.where(move, E_next.wxyz_xyz, E)
+        steps = steps + move.astype(steps.dtype)
+        closed = closed | stop_now
+        done = done | stop_now | (steps >= max_steps)
+        return (E, steps, done, closed), (E, move)
+
+    (E, steps, done, closed), (poses, moved) = jax.lax.scan(step, (E, steps, done, jnp.zeros((), bool)), actions)
+    return E, steps, done, closed, poses, moved
+
+
+@jax.jit
+def advance(E, actions, steps, done, max_steps, threshold):
+    """Batched `_advance_one`: `E (N, 7)`, `actions (N, A, 7)`, `steps (N,)` int32, `done (N,)` bool.
+
+    Returns:
+      new poses `(N, 7)`, steps, done, closed-this-cycle `(N,)`, the poses after each action
+      `(N, A, 7)` and whether each action moved `(N, A)`.
+    """
+    return jax.vmap(_advance_one, in_axes=(0, 0, 0, 0, None, None))(E, actions, steps, done, max_steps, threshold)
+
+
+def rollout(
+    policy_fn: PolicyFn,
+    simulator: Simulator,
+    starts: np.ndarray,
+    key: jax.Array,
+    *,
+    bottleneck: np.ndarray,
+    max_steps: int = 300,
+    success_radius: float = 0.01,
+    close_threshold: float = 0.5,
+    collision: CollisionChecker | None = None,
+    out_of_view_min_pixels: int = 8,
+    record_trajectory: bool = False,
+) -> RolloutResult:
+    """Runs `N` closed-loop rollouts stepped together.
+
+    Each control cycle renders all `N` wrist views in one render call, calls `policy_fn` once for
+    the batch, executes the returned actions kinematically (`E <- E @ exp(a[:6])`, one per 20 Hz
+    step) and re-plans. Finished rollouts stay in the batch (frozen) so the policy always sees
+    the same batch shape (one compilation). A rollout ends when the policy commands close
+    (success iff within `success_radius` of the bottleneck) or after `max_steps` motion steps.
+
+    Args:
+      policy_fn: see `PolicyFn`.
+      simulator: the visual simulator.
+      starts: `(N, 7)` wxyz_xyz start EEF poses.
+      key: PRNG key, split once per control cycle for the policy.
+      bottleneck: `(7,)` wxyz_xyz target EEF pose.
+      max_steps: step limit.
+      success_radius: success distance, m.
+      close_threshold: gripper value above which the policy commands close.
+      collision: the collision checker (None: no collision test).
+      out_of_view_min_pixels: frames whose mask has fewer pixels count as out of view.
+      record_trajectory: keep every step's pose.
+
+    Returns:
+      `RolloutResult`.
+    """
+    starts = np.asarray(starts, np.float32)
+    if starts.ndim != 2 or starts.shape[1] != 7:
+        raise ValueError(f"rollout: starts must be (N, 7) wxyz_xyz, got {starts.shape}")
+    if max_steps < 1:
+        raise ConfigError(f"eval.max_steps must be >= 1, got {max_steps}")
+    N = len(starts)
+    t = {"render_s": 0.0, "policy_s": 0.0, "integrate_s": 0.0, "collision_s": 0.0}
+    E = jnp.asarray(starts)
+    steps = jnp.zeros(N, jnp.int32)
+    done = jnp.zeros(N, bool)
+    closed = np.zeros(N, bool)
+    collided = np.zeros(N, bool)
+    first_hit = np.full(N, -1, np.int64)
+    oov = np.zeros(N, np.int64)
+    frames = np.zeros(N, np.int64)
+    traj = np.repeat(starts[:, None], max_steps + 1, axis=1) if record_trajectory else None
+    max_steps_a = jnp.asarray(max_steps, jnp.int32)
+    thr = jnp.asarray(close_threshold, jnp.float32)
+    if collision is not None and N:
+        t0 = time.perf_counter()
+        hit0 = collision.collides(starts)
+        collided |= hit0
+        first_hit[hit0] = 0
+        t["collision_s"] += time.perf_counter() - t0
+    cycles = 0
+    while N and not bool(np.all(np.asarray(done))):
+        active = ~np.asarray(done)
+        t0 = time.perf_counter()
+        obs = simulator.observe(np.asarray(E))
+        t1 = time.perf_counter()
+        key, k_pol = jax.random.split(key)
+        actions = jnp.asarray(policy_fn(obs.images, k_pol), jnp.float32)
+        actions.block_until_ready()
+        t2 = time.perf_counter()
+        if actions.ndim != 3 or actions.shape[0] != N or actions.shape[2] != 7:
+            raise ConfigError(f"policy_fn must return (N={N}, A, 7) actions, got {tuple(actions.shape)}")
+        frames += active
+        oov += active & (obs.masks.reshape(N, -1).sum(axis=1) < out_of_view_min_pixels)
+        steps_before = np.asarray(steps)
+        E, steps, done, closed_now, poses, moved = advance(E, actions, steps, done, max_steps_a, thr)
+        poses, moved = np.asarray(poses), np.asarray(moved)
+        closed |= np.asarray(closed_now)
+        t3 = time.perf_counter()
+        # moved actions are consecutive from the first one, so action j lands on step before + j + 1
+        step_idx = steps_before[:, None] + np.arange(1, moved.shape[1] + 1)[None]
+        if record_trajectory and moved.any():
+            r, j = np.nonzero(moved)
+            traj[r, step_idx[r, j]] = poses[r, j]
+        if collision is not None and moved.any():
+            # all N * A poses, a fixed shape (no re-tracing); the ones that did not move are ignored
+            hit_all = collision.collides(poses.reshape(-1, 7)).reshape(moved.shape) & moved
+            r, j = np.nonzero(moved)
+            hit = hit_all[r, j]
+            for rr, ss in zip(r[hit], step_idx[r, j][hit], strict=True):
+                first_hit[rr] = ss if first_hit[rr] < 0 else min(first_hit[rr], ss)
+            collided[r[hit]] = True
+        t4 = time.perf_counter()
+        t["render_s"] += t1 - t0
+        t["policy_s"] += t2 - t1
+        t["integrate_s"] += t3 - t2
+        t["collision_s"] += t4 - t3
+        cycles += 1
+    final = np.asarray(E, np.float64)
+    steps_np = np.asarray(steps)
+    if record_trajectory:
+        for i in range(N):  # pad after the stop with the final pose, for videos
+            traj[i, steps_np[i] + 1 :] = final[i]
+    b = np.asarray(bottleneck, np.float64)
+    dist = np.linalg.norm(final[:, 4:7] - b[4:7], axis=-1)
+    ang = np.degrees(np.asarray(rotation_angle(jaxlie.SE3(jnp.asarray(final, jnp.float32)),
+                                               jaxlie.SE3(jnp.asarray(b, jnp.float32)))))
+    t["cycles"] = cycles
+    return RolloutResult(
+        success=closed & (dist < success_radius),
+        closed=closed,
+        distance=dist,
+        angle_deg=np.broadcast_to(ang, (N,)).astype(np.float64),
+        steps=steps_np.astype(np.int64),
+        collision=collided,
+        first_collision_step=first_hit,
+        out_of_view=oov,
+        frames=frames,
+        final_poses=final,
+        trajectory=traj,
+        timings=t,
+    )
+
+
+def _oracle_one(E, target, step_m, step_rad, radius, horizon: int):
+    """`horizon` actions from E along the straight (SLERP) path to `target`, close within `radius`."""
+    T0, T1 = jaxlie.SE3(E), jaxlie.SE3(target)
+    dp = jnp.linalg.norm(T1.translation() - T0.translation())
+    ang = rotation_angle(T0, T1)
+    n = jnp.maximum(jnp.ceil(jnp.maximum(dp / step_m, ang / step_rad)), 1.0)
+    s = jnp.clip(jnp.arange(horizon + 1, dtype=jnp.float32) / n, 0.0, 1.0)
+    P = jax.vmap(lambda si: slerp(T0, T1, si).wxyz_xyz)(s)
+    a6 = jax.vmap(lambda p, q: se3_to_pose6(relative(jaxlie.SE3(p), jaxlie.SE3(q))))(P[:-1], P[1:])
+    g = (jnp.linalg.norm(P[:-1, 4:7] - T1.translation(), axis=-1) < radius).astype(jnp.float32)
+    return jnp.concatenate([a6, g[:, None]], axis=-1)
+
+
+def oracle_policy(
+    simulator: Simulator,
+    target: np.ndarray,
+    *,
+    step_m: float = 0.01,
+    step_rad: float = 0.05,
+    radius: float = 0.005,
+    horizon: int = 4,
+) -> PolicyFn:
+    """A privileged policy that ignores the images: it reads the poses the simulator just rendered
+    (`simulator.last_poses`) and moves along the straight line (SLERP on the rotation) to `target`
+    at most `step_m` / `step_rad` per step, commanding close once within `radius` of it.
+
+    It is the ground-truth path for an obstacle-free approach; aimed through the object it is the
+    collision test's culprit. Deterministic: the key is unused.
+
+    Returns:
+      `policy_fn(images, key) -> (N, horizon, 7)`.
+    """
+    tgt = jnp.asarray(np.asarray(target, np.float32))
+    fn = jax.jit(jax.vmap(lambda e: _oracle_one(e, tgt, step_m, step_rad, radius, horizon)))
+
+    def policy_fn(images, key):
+        del images, key
+        if simulator.last_poses is None:
+            raise RuntimeError("oracle_policy: the simulator has not rendered any pose yet")
+        return fn(jnp.asarray(simulator.last_poses, jnp.float32))
+
+    return policy_fn
