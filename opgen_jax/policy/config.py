@@ -1,0 +1,142 @@
+"""Typed configuration of the diffusion policy (network, diffusion, optimiser, training loop)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from opgen_jax.errors import ConfigError
+
+__all__ = ["PolicyConfig", "ARCH_FIELDS"]
+
+
+@dataclasses.dataclass
+class PolicyConfig:
+    """Diffusion policy settings; defaults are the paper's (§III-E) and diffusion_policy's.
+
+    Smoke-sized values (CPU, seconds): `resnet_width=8, down_dims=(32, 64),
+    diffusion_step_embed_dim=32, batch_size=32, num_steps=300, warmup_steps=20, eval_every=100,
+    steps_per_call=50`.
+
+    Attributes:
+      image_size: side of the square input images (64).
+      crop_size: random crop in training, centre crop at evaluation (about 90% of the image).
+      resnet_width: channels of ResNet18's first stage (64 = the standard ResNet18, 512 features).
+      down_dims: channels of the ConditionalUnet1D levels.
+      kernel_size: 1-D convolution kernel of the U-Net.
+      n_groups: GroupNorm groups in the U-Net.
+      diffusion_step_embed_dim: size of the sinusoidal diffusion-step embedding.
+      obs_horizon: observation frames (1).
+      pred_horizon: predicted actions per sample (= action horizon, 4).
+      action_dim: 7 = [t (3), angle-axis (3), gripper].
+      num_train_timesteps: DDPM steps (100).
+      num_inference_steps: DDIM steps at inference (16).
+      beta_schedule: only "squaredcos_cap_v2".
+      clip_sample: clip predicted x0 to [-1, 1] while sampling.
+      use_ema, ema_power, ema_max_decay, ema_min_decay, ema_inv_gamma, ema_update_after_step:
+        diffusers' EMAModel warm-up schedule of the weight average.
+      lr, adam_b1, adam_b2, adam_eps, weight_decay, warmup_steps: AdamW with cosine decay.
+      batch_size: global batch (split over devices; must be divisible by the device count).
+      num_steps: optimiser steps.
+      val_fraction: fraction of episodes held out for validation (at least one if > 0).
+      eval_every: validation loss, metrics and the latest checkpoint every this many steps.
+      val_max_samples: validation samples scored at each evaluation (fixed set, fixed key).
+      steps_per_call: training steps fused into one jitted lax.scan call.
+      compute_dtype: "float32" or "bfloat16" (parameters stay float32).
+      num_devices: data-parallel devices (0 = all local devices).
+    """
+
+    image_size: int = 64
+    crop_size: int = 58
+    resnet_width: int = 64
+    down_dims: tuple[int, ...] = (256, 512, 1024)
+    kernel_size: int = 5
+    n_groups: int = 8
+    diffusion_step_embed_dim: int = 256
+    obs_horizon: int = 1
+    pred_horizon: int = 4
+    action_dim: int = 7
+    num_train_timesteps: int = 100
+    num_inference_steps: int = 16
+    beta_schedule: str = "squaredcos_cap_v2"
+    clip_sample: bool = True
+    use_ema: bool = True
+    ema_power: float = 0.75
+    ema_max_decay: float = 0.9999
+    ema_min_decay: float = 0.0
+    ema_inv_gamma: float = 1.0
+    ema_update_after_step: int = 0
+    lr: float = 1e-4
+    adam_b1: float = 0.95
+    adam_b2: float = 0.999
+    adam_eps: float = 1e-8
+    weight_decay: float = 1e-6
+    warmup_steps: int = 500
+    batch_size: int = 64
+    num_steps: int = 100_000
+    val_fraction: float = 0.05
+    eval_every: int = 1000
+    val_max_samples: int = 1024
+    steps_per_call: int = 100
+    compute_dtype: str = "float32"
+    num_devices: int = 0
+
+    def __post_init__(self):
+        self.down_dims = tuple(int(d) for d in self.down_dims)
+        self.validate()
+
+    def validate(self) -> None:
+        """Raises ConfigError naming the first out-of-range option."""
+        def bad(name, why):
+            raise ConfigError(f"policy.{name}={getattr(self, name)!r}: {why}")
+
+        if not 0 < self.crop_size <= self.image_size:
+            bad("crop_size", f"must be in (0, image_size={self.image_size}]")
+        if self.resnet_width <= 0:
+            bad("resnet_width", "must be positive (64 = standard ResNet18)")
+        if not self.down_dims or any(d % self.n_groups for d in self.down_dims):
+            bad("down_dims", f"must be non-empty and divisible by n_groups={self.n_groups}")
+        if self.pred_horizon % (2 ** (len(self.down_dims) - 1)):
+            bad("pred_horizon", f"must be divisible by 2**(len(down_dims)-1) = {2 ** (len(self.down_dims) - 1)}")
+        if self.obs_horizon != 1:
+            bad("obs_horizon", "only 1 is supported (the paper's setting)")
+        if self.beta_schedule != "squaredcos_cap_v2":
+            bad("beta_schedule", "only 'squaredcos_cap_v2' is supported")
+        if not 0 < self.num_inference_steps <= self.num_train_timesteps:
+            bad("num_inference_steps", f"must be in (0, num_train_timesteps={self.num_train_timesteps}]")
+        if self.compute_dtype not in ("float32", "bfloat16"):
+            bad("compute_dtype", "must be 'float32' or 'bfloat16'")
+        if not 0.0 <= self.val_fraction < 1.0:
+            bad("val_fraction", "must be in [0, 1)")
+        for name in ("batch_size", "num_steps", "eval_every", "steps_per_call", "val_max_samples"):
+            if getattr(self, name) <= 0:
+                bad(name, "must be positive")
+        if self.num_devices < 0:
+            bad("num_devices", "must be >= 0 (0 = all local devices)")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["down_dims"] = list(self.down_dims)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> PolicyConfig:
+        """Builds a config from a dict; unknown keys raise ConfigError listing the valid ones."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ConfigError(f"unknown policy option(s) {unknown}; valid: {sorted(names)}")
+        return cls(**d)
+
+    def arch(self) -> dict[str, Any]:
+        """The fields that fix the parameter and optimiser-state structure."""
+        d = self.to_dict()
+        return {k: d[k] for k in ARCH_FIELDS}
+
+
+# Fields a checkpoint's pytree depends on; a mismatch makes it unusable.
+ARCH_FIELDS = (
+    "image_size", "crop_size", "resnet_width", "down_dims", "kernel_size", "n_groups",
+    "diffusion_step_embed_dim", "obs_horizon", "pred_horizon", "action_dim",
+    "num_train_timesteps",
+)
