@@ -355,6 +355,8 @@ def generate_trajectories(
     if cfg.num_waypoints < 3 or cfg.num_seeds < 1 or cfg.num_anchors < 0:
         raise ConfigError("atg: need num_waypoints >= 3, num_seeds >= 1, num_anchors >= 0")
     spheres = spheres or eef_spheres()
+    # Curves only depend on the orientation rule: `linear` then shares compiled code with `op`.
+    curve_spec = spec._replace(plan=True)
     T_ec = jnp.asarray(default_T_eef_cam() if T_eef_cam is None else T_eef_cam, jnp.float32)
     target = jnp.asarray(task.object_center, jnp.float32)
     goal = jnp.asarray(task.bottleneck, jnp.float32)
@@ -382,7 +384,7 @@ def generate_trajectories(
 
     if not spec.plan:
         plan = linear_paths(starts, goal, cfg)
-        curves = _curves(plan, starts, goal, curve_keys, ctx, cfg, spec)
+        curves = _curves(plan, starts, goal, curve_keys, ctx, cfg, curve_spec)
         keep = np.ones(n, bool)
         infeasible = reseeded = 0
     else:
@@ -392,9 +394,9 @@ def generate_trajectories(
         for r in range(1 + cfg.reseed_rounds):
             keys = jax.random.split(jax.random.fold_in(k_plan, r), n)
             new_plan = plan_batch(starts, goal, sdf, keys, ctx, cfg)
-            new_curves = _curves(new_plan, starts, goal, jax.random.split(jax.random.fold_in(k_curve, r), n), ctx, cfg, spec)
+            new_curves = _curves(new_plan, starts, goal, jax.random.split(jax.random.fold_in(k_curve, r), n), ctx, cfg, curve_spec)
             feas = np.asarray(new_plan.feasible)
-            clear, height, active = _exact_clearance(np.asarray(_check_poses(new_curves, ctx, cfg, spec)), spheres, mesh_handle, goal_np, cfg)
+            clear, height, active = _exact_clearance(np.asarray(_check_poses(new_curves, ctx, cfg, curve_spec)), spheres, mesh_handle, goal_np, cfg)
             ok = feas & _passes(clear, height, active, cfg)
             if r == 0:
                 infeasible = int(np.sum(~feas))
@@ -413,7 +415,7 @@ def generate_trajectories(
         if not keep.any():
             break
         counts = allocate_points(lengths, jnp.asarray(keep), cfg.num_points)
-        poses, ends = resample(curves, counts, ctx, cfg, spec, cfg.num_points)
+        poses, ends = resample(curves, counts, ctx, cfg, curve_spec, cfg.num_points)
         poses = np.asarray(poses)
         clear, height, active = _exact_clearance(poses, spheres, mesh_handle, goal_np, cfg)
         if not spec.plan:

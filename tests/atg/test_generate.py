@@ -21,10 +21,10 @@ CFG = ATGConfig(
     num_points=400,
     num_trajectories=6,
     num_seeds=4,
-    num_waypoints=16,
-    num_iters=80,
+    num_waypoints=12,
+    num_iters=60,
     num_anchors=4,
-    check_points=48,
+    check_points=32,
     azimuth_range_deg=(60.0, 120.0),
 )
 T_EC = jaxlie.SE3(jnp.asarray(default_T_eef_cam(), jnp.float32))

@@ -91,9 +91,10 @@ def test_allocate_points_sums_to_k_and_follows_length():
     keep = jnp.asarray([True, True, False, True, True])
     counts = np.asarray(allocate_points(lengths, keep, num_points=997))
     assert counts.sum() == 997 and counts[2] == 0 and np.all(counts[keep] >= 2)
-    # One step length for all: (n_j - 1) / L_j equal up to rounding of one point.
-    rate = (counts[np.asarray(keep)] - 1) / np.asarray(lengths)[np.asarray(keep)]
-    assert np.ptp(rate * np.asarray(lengths)[np.asarray(keep)] / rate.mean() - np.asarray(lengths)[np.asarray(keep)]) < 0.01
+    # Largest-remainder rounding: each share is within one point of its exact proportion.
+    k = np.asarray(keep)
+    exact = np.asarray(lengths)[k] / np.asarray(lengths)[k].sum() * (997 - 2 * k.sum())
+    assert np.all(np.abs(counts[k] - 2 - exact) < 1.0)
 
 
 def test_unknown_variant_lists_valid_ones():
