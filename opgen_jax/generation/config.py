@@ -75,7 +75,10 @@ class HullConfig:
       half_size: half edge (m) of the workspace cube around the object centre that bounds the
         carve (the workspace prior); nothing below the table (z < 0) is kept either.
       mask_margin_px: extra tolerance (pixels) of the mask test: a voxel survives a view if its
-        projected footprint comes within this of the mask (pixel quantisation is always allowed).
+        projected footprint, plus half a pixel diagonal, plus this, reaches the mask. 0 is
+        conservative (the carve contains the true surface); the default -0.4 carves tighter,
+        which halves the Chamfer distance and raises SSIM at 48-64 px, with the surface then
+        lying on the carve's boundary voxels rather than strictly inside them.
       use_depth: also carve free space in front of the observed depth (RGB-D inputs).
       depth_margin: voxels are free only if they lie this far (m) in front of the observed surface.
       symmetry: "mirror_view" intersects the carve with its mirror image through the vertical
@@ -91,7 +94,7 @@ class HullConfig:
 
     resolution: int = 64
     half_size: float = 0.15
-    mask_margin_px: float = 0.0
+    mask_margin_px: float = -0.4
     use_depth: bool = True
     depth_margin: float = 0.01
     symmetry: str = "mirror_view"

@@ -73,7 +73,7 @@ def read_outputs(out_dir: str | Path, queries: Cameras, background_threshold: in
     if len(files) != Q:
         raise GeneratorError(f"external generator wrote {len(files)} images to {d}, expected {Q} (one per query pose)")
     images, masks = [], []
-    for i, f in enumerate(files):
+    for f in files:
         img = cv2.imread(str(f), cv2.IMREAD_UNCHANGED)
         if img is None:
             raise GeneratorError(f"external generator output {f} is not a readable PNG")

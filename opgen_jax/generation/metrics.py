@@ -7,7 +7,7 @@ from skimage.metrics import structural_similarity
 
 from opgen_jax.generation.spiral import azimuth_deg
 
-__all__ = ["psnr", "ssim", "azimuth_bins", "view_metrics", "chamfer"]
+__all__ = ["psnr", "ssim", "ssim_object", "azimuth_bins", "view_metrics", "chamfer"]
 
 _MAX_PSNR = 100.0  # identical images: finite, so JSON stays numeric
 
@@ -31,6 +31,27 @@ def ssim(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
     ])
 
 
+def ssim_object(pred: np.ndarray, gt: np.ndarray, pred_masks: np.ndarray, gt_masks: np.ndarray,
+                dilate_px: int = 2) -> np.ndarray:
+    """`(N,)` mean of the SSIM map over the union of both object masks (dilated by `dilate_px`).
+
+    Full-image SSIM rewards an empty render of a small object (the background matches); this
+    one only scores where either image shows the object. A pair of empty masks scores NaN.
+    """
+    import cv2
+
+    pred, gt = np.asarray(pred, np.uint8), np.asarray(gt, np.uint8)
+    win = min(7, pred.shape[1], pred.shape[2])
+    win -= 1 - win % 2
+    k = np.ones((2 * dilate_px + 1,) * 2, np.uint8)
+    out = []
+    for p, g, mp, mg in zip(pred, gt, pred_masks, gt_masks, strict=True):
+        _, smap = structural_similarity(p, g, channel_axis=-1, data_range=255, win_size=win, full=True)
+        union = cv2.dilate((np.asarray(mp, bool) | np.asarray(mg, bool)).astype(np.uint8), k) > 0
+        out.append(float(smap.mean(axis=-1)[union].mean()) if union.any() else float("nan"))
+    return np.array(out)
+
+
 def azimuth_bins(rel_azimuth_deg: np.ndarray, n_bins: int = 8) -> tuple[np.ndarray, np.ndarray]:
     """Bin index of each relative azimuth; bin 0 is centred on 0° (the demo's side).
 
@@ -50,6 +71,9 @@ def view_metrics(
     object_center: np.ndarray,
     demo_azimuth_deg: float,
     n_bins: int = 8,
+    *,
+    pred_masks: np.ndarray | None = None,
+    gt_masks: np.ndarray | None = None,
 ) -> dict:
     """PSNR and SSIM of predicted vs GT views, overall and per azimuth bin relative to the demo.
 
@@ -64,6 +88,8 @@ def view_metrics(
       object_center: `(3,)` world.
       demo_azimuth_deg: azimuth of the demo's view direction (degrees).
       n_bins: number of azimuth bins.
+      pred_masks, gt_masks: optional `(N, H, W)` object masks; with both, the result also has
+        `ssim_object`, `ssim_object_by_azimuth` and `ssim_object_opposite` (`ssim_object`).
 
     Returns:
       dict with `psnr`, `ssim` (means over views), `psnr_by_azimuth`, `ssim_by_azimuth` (lists of
@@ -91,6 +117,13 @@ def view_metrics(
         "bin_centers_deg": (edges[:-1] + 0.5 * (360.0 / n_bins)).tolist(),
         "n_views": int(len(p)),
     }
+    if pred_masks is not None and gt_masks is not None:
+        so = ssim_object(pred_images, gt_images, pred_masks, gt_masks)
+        out["ssim_object"] = float(np.nanmean(so)) if np.isfinite(so).any() else float("nan")
+        out["ssim_object_by_azimuth"] = [
+            float(np.nanmean(so[bins == k])) if np.isfinite(so[bins == k]).any() else float("nan") for k in range(n_bins)]
+        if n_bins % 2 == 0:
+            out["ssim_object_opposite"] = out["ssim_object_by_azimuth"][n_bins // 2]
     if n_bins % 2 == 0:
         out["ssim_opposite"] = out["ssim_by_azimuth"][n_bins // 2]
         out["psnr_opposite"] = out["psnr_by_azimuth"][n_bins // 2]

@@ -204,7 +204,8 @@ def run_generation(
         timings["metrics_render_s"] = time.perf_counter() - t0
         bg = cfg.background
         metrics = view_metrics(composite(pred.images, pred.masks, bg), composite(gt.images, gt.masks, bg),
-                               np.asarray(scan.poses), center, demo_az, cfg.n_azimuth_bins)
+                               np.asarray(scan.poses), center, demo_az, cfg.n_azimuth_bins,
+                               pred_masks=np.asarray(pred.masks), gt_masks=np.asarray(gt.masks))
         metrics.update(generator=cfg.generator, renderer=renderer, demo_azimuth_deg=demo_az)
         for k in ("hull_watertight", "hull_chamfer_m"):
             if k in result:
