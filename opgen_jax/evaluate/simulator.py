@@ -54,6 +54,7 @@ class Simulator:
       mask_points: `(P, 3)` world points on the true object's surface, used for the masks when
         `render_fn` returns none; None means such a renderer gives all-False masks.
       name: "gt", "nerf" or anything descriptive (reported).
+      device: where the renderer runs (informative).
     """
 
     def __init__(
@@ -64,8 +65,10 @@ class Simulator:
         *,
         mask_points: np.ndarray | None = None,
         name: str = "custom",
+        device: str | None = None,
     ):
         self.render_fn = render_fn
+        self.device = device
         self.T_eef_cam = np.asarray(T_eef_cam, np.float64).reshape(7)
         self.intrinsics = intrinsics
         self.mask_points = None if mask_points is None else np.asarray(mask_points, np.float64).reshape(-1, 3)
@@ -87,7 +90,7 @@ class Simulator:
         from opgen_jax.world.render import build_scene, render  # needs warp
 
         scene = build_scene(mesh, table=table, device=device)
-        return cls(lambda cams: render(scene, cams), T_eef_cam, intrinsics, name="gt")
+        return cls(lambda cams: render(scene, cams), T_eef_cam, intrinsics, name="gt", device=scene.device)
 
     @classmethod
     def from_render_fn(

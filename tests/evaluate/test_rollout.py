@@ -1,0 +1,136 @@
+"""Batched closed-loop rollouts in the GT visual simulator: success criterion, batching, collisions."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from opgen_jax.demo.demo import compose_actions
+from opgen_jax.evaluate.rollout import CollisionChecker, oracle_policy, rollout
+from opgen_jax.evaluate.simulator import Simulator
+from opgen_jax.evaluate.starts import eval_starts
+from opgen_jax.geometry import Intrinsics
+from opgen_jax.world.task import default_T_eef_cam
+from opgen_jax.world.tasks import get_task
+
+SIZE = 32
+POSE_TOL = 1e-5
+
+
+@pytest.fixture(scope="module")
+def setup():
+    task = get_task("mug")
+    sim = Simulator.ground_truth(task.mesh, default_T_eef_cam(), Intrinsics.from_fov(70.0, SIZE, SIZE), device="cpu")
+    coll = CollisionChecker(task.mesh, device="cpu")
+    return task, sim, coll
+
+
+def _run(setup, policy, starts, **kw):
+    task, sim, coll = setup
+    kw.setdefault("max_steps", 120)
+    return rollout(policy, sim, starts, jax.random.PRNGKey(0), bottleneck=task.bottleneck, collision=coll, **kw)
+
+
+def test_ground_truth_path_succeeds(setup):
+    task, sim, _ = setup
+    starts = eval_starts(task, 4, "narrow", seed=0)
+    res = _run(setup, oracle_policy(sim, task.bottleneck), starts, record_trajectory=True)
+    assert res.success.all() and res.closed.all()
+    assert (res.distance < 0.005 + 1e-6).all()
+    assert not res.collision.any()
+    assert (res.out_of_view == 0).all()
+    # the trajectory ends at the final pose and starts at the start
+    np.testing.assert_allclose(res.trajectory[:, 0], starts, atol=POSE_TOL)
+    np.testing.assert_allclose(res.trajectory[:, -1], res.final_poses, atol=POSE_TOL)
+    # one frame per control cycle of 4 actions; the close comes in the last cycle
+    np.testing.assert_array_equal(res.frames, res.steps // 4 + 1)
+
+
+def test_close_at_once_fails(setup):
+    task, _, _ = setup
+    starts = eval_starts(task, 3, "narrow", seed=1)
+
+    def close_now(images, key):
+        return jnp.zeros((images.shape[0], 4, 7)).at[..., 6].set(1.0)
+
+    res = _run(setup, close_now, starts)
+    assert res.closed.all() and not res.success.any()
+    assert (res.steps == 0).all() and (res.frames == 1).all()
+    np.testing.assert_allclose(res.distance, np.linalg.norm(starts[:, 4:7] - task.bottleneck[4:7], axis=1), atol=1e-5)
+
+
+def test_kinematics_match_composed_actions(setup):
+    task, _, _ = setup
+    starts = eval_starts(task, 2, "omni", seed=2)
+    a = np.array([0.004, -0.002, 0.003, 0.01, -0.02, 0.015, 0.0], np.float32)
+
+    def constant(images, key):
+        return jnp.broadcast_to(jnp.asarray(a), (images.shape[0], 4, 7))
+
+    res = _run(setup, constant, starts, max_steps=10)
+    assert (res.steps == 10).all() and not res.closed.any() and not res.success.any()
+    for i in range(2):
+        ref = compose_actions(starts[i], np.repeat(a[None], 10, axis=0))[-1]
+        np.testing.assert_allclose(res.final_poses[i, 4:], ref[4:], atol=1e-5)
+        assert abs(abs(np.dot(res.final_poses[i, :4], ref[:4])) - 1.0) < 1e-5
+
+
+def test_batch_equals_single_rollouts(setup):
+    task, sim, _ = setup
+    starts = np.concatenate([eval_starts(task, 2, "narrow", seed=4), eval_starts(task, 2, "omni", seed=4)])
+    pol = oracle_policy(sim, task.bottleneck)
+    batch = _run(setup, pol, starts)
+    for i in range(len(starts)):
+        one = _run(setup, pol, starts[i : i + 1])
+        assert one.success[0] == batch.success[i] and one.steps[0] == batch.steps[i]
+        assert one.collision[0] == batch.collision[i] and one.out_of_view[0] == batch.out_of_view[i]
+        np.testing.assert_allclose(one.final_poses[0], batch.final_poses[i], atol=POSE_TOL)
+
+
+def test_driving_through_the_object_is_flagged(setup):
+    task, sim, coll = setup
+    through = np.asarray(task.bottleneck, np.float64).copy()
+    through[4:7] = task.object_center  # the TCP aimed at the mug's centre: through its wall
+    starts = eval_starts(task, 3, "omni", seed=5)
+    res = _run(setup, oracle_policy(sim, through), starts, record_trajectory=True)
+    assert res.collision.all()
+    assert (res.first_collision_step > 0).all() and (res.first_collision_step <= res.steps).all()
+    # oracle: the exact clearance along the recorded path first drops below -margin at that step
+    for i in range(3):
+        clear = coll.clearance(res.trajectory[i, : res.steps[i] + 1])
+        assert int(np.argmax(clear < -coll.margin)) == res.first_collision_step[i]
+
+
+def test_table_collision(setup):
+    _, _, coll = setup
+    low = np.array([[1.0, 0.0, 0.0, 0.0, 0.3, 0.3, 0.005]])  # fingertip spheres (r 1.2 cm) under z = 0
+    high = np.array([[1.0, 0.0, 0.0, 0.0, 0.3, 0.3, 0.30]])
+    assert coll.collides(low)[0] and not coll.collides(high)[0]
+
+
+def test_out_of_view_frames_counted(setup):
+    task, sim, _ = setup
+    starts = eval_starts(task, 2, "narrow", seed=6)
+    turn = np.array([0.0, 0.0, 0.0, 0.25, 0.0, 0.0, 0.0], np.float32)  # tilt the camera away
+
+    def look_away(images, key):
+        return jnp.broadcast_to(jnp.asarray(turn), (images.shape[0], 4, 7))
+
+    res = _run(setup, look_away, starts, max_steps=16, record_trajectory=True)
+    assert (res.out_of_view > 0).all()
+    # oracle: re-render the observed poses (steps 0, 4, 8, 12) and count empty masks
+    observed = res.trajectory[:, 0:16:4]
+    masks = sim.observe(observed.reshape(-1, 7)).masks.reshape(2, 4, -1)
+    np.testing.assert_array_equal(res.out_of_view, (masks.sum(-1) < 8).sum(-1))
+
+
+def test_render_fn_simulator_masks(setup):
+    task, sim, _ = setup
+    gt_render = sim.render_fn
+    rgb_only = Simulator.from_render_fn(lambda cams: gt_render(cams).rgb, sim.T_eef_cam, sim.intrinsics, mesh=task.mesh)
+    starts = eval_starts(task, 4, "omni", seed=7)
+    a, b = sim.observe(starts), rgb_only.observe(starts)
+    np.testing.assert_array_equal(a.images, b.images)
+    inter = (a.masks & b.masks).sum(axis=(1, 2))
+    union = (a.masks | b.masks).sum(axis=(1, 2))
+    assert (inter / union > 0.6).all()
