@@ -310,6 +310,8 @@ def test_batch_equals_one_by_one_and_chunking():
     np.testing.assert_array_equal(np.asarray(dev.rgb), batch.rgb)
     np.testing.assert_array_equal(np.asarray(dev.depth), batch.depth)
     np.testing.assert_array_equal(np.asarray(dev.mask), batch.mask)
+    views = batch.to_views(cams)
+    assert views.images is batch.rgb and views.masks is batch.mask and views.depth is batch.depth
     # Non-square intrinsics and zero cameras.
     wide = Intrinsics.from_fov(70, 48, 32)
     assert render(scene, Cameras(poses=cams.poses[:2], intrinsics=wide)).rgb.shape == (2, 32, 48, 3)
