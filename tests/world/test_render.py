@@ -32,15 +32,36 @@ def top_down(height: float, intrinsics=K) -> Cameras:
 
 
 def rays_np(cams: Cameras):
-    """Float64 unit rays and the camera-z component of each (oracle side, from geometry.pixel_rays)."""
-    o, d = pixel_rays(cams.intrinsics, cams.poses)
-    o, d = np.asarray(o, np.float64), np.asarray(d, np.float64)
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    """Float64 unit rays through pixel centres and their camera-z components (the oracle side).
+
+    Written in numpy rather than taken from `pixel_rays` so the oracle stays float64 on any JAX
+    backend (TF32 matmuls on a GPU would cost it 1e-3); `test_oracle_rays_match_pixel_rays`
+    checks it follows the same convention.
+    """
     from scipy.spatial.transform import Rotation
 
-    R = Rotation.from_quat(np.asarray(cams.poses)[:, :4], scalar_first=True).as_matrix()
-    dz = np.einsum("nhwi,ni->nhw", d, R[:, :, 2])  # cos of the angle to the optical axis
-    return o, d, dz
+    k = cams.intrinsics
+    u = (np.arange(k.width) + 0.5 - k.cx) / k.fx
+    v = (np.arange(k.height) + 0.5 - k.cy) / k.fy
+    uu, vv = np.meshgrid(u, v)
+    d_cam = np.stack([uu, vv, np.ones_like(uu)], -1)
+    d_cam /= np.linalg.norm(d_cam, axis=-1, keepdims=True)
+    poses = np.asarray(cams.poses, np.float64)
+    R = Rotation.from_quat(poses[:, :4], scalar_first=True).as_matrix()
+    d = np.einsum("nij,hwj->nhwi", R, d_cam)
+    o = np.broadcast_to(poses[:, None, None, 4:], d.shape)
+    return o, d, np.broadcast_to(d_cam[..., 2], d.shape[:-1])
+
+
+def test_oracle_rays_match_pixel_rays():
+    import jax
+
+    cams = cams_look_at([[0.3, -0.2, 0.4], [0.0, 0.5, 0.1]], [[0.0, 0.0, 0.1], [0.05, 0.0, 0.0]])
+    with jax.default_matmul_precision("highest"):
+        o_ref, d_ref = pixel_rays(cams.intrinsics, cams.poses)
+    o, d, _ = rays_np(cams)
+    np.testing.assert_allclose(o, np.asarray(o_ref), atol=1e-6)
+    np.testing.assert_allclose(d, np.asarray(d_ref), atol=1e-5)
 
 
 def quad(half: float, z: float = 0.0, flip: bool = False, uv_scale: float = 1.0, visual=None) -> trimesh.Trimesh:
