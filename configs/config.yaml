@@ -3,5 +3,6 @@
 defaults:
   - opgen_schema
   - task: mug
+  - method: op_gen
   - preset: auto
   - _self_

@@ -16,19 +16,87 @@ __all__ = ["main", "compose_config", "COMMANDS"]
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
 
-def _cmd_demo(cfg) -> int:
-    from opgen_jax.pipeline import RunDir, resolve_run_dir, stage_demo
+def _pipeline(cfg):
+    from opgen_jax.pipeline import Pipeline, RunDir, resolve_run_dir
 
-    run = RunDir(resolve_run_dir(cfg, "demo"))
+    run = RunDir(resolve_run_dir(cfg, cfg.method))
     run.write_config(cfg)
-    demo = stage_demo(cfg, run)
-    print(f"wrote {run.root / 'demo' / 'demo.zarr'} ({demo.num_frames} frames, "
-          f"bottleneck at frame {demo.bottleneck_index}) and {run.root / 'demo' / 'contact_sheet.png'}")
+    return Pipeline(cfg, run)
+
+
+def _cmd_demo(cfg) -> int:
+    p = _pipeline(cfg)
+    demo = p.demo()
+    print(f"wrote {p.run.root / 'demo' / 'demo.zarr'} ({demo.num_frames} frames, "
+          f"bottleneck at frame {demo.bottleneck_index}) and {p.run.root / 'demo' / 'contact_sheet.png'}")
+    return 0
+
+
+def _cmd_generate(cfg) -> int:
+    p = _pipeline(cfg)
+    p.generate()
+    print(f"wrote {p.run.root / 'generation'}, {p.run.root / 'nerf'} and {p.run.root / 'mesh' / 'object.obj'}")
+    return 0
+
+
+def _cmd_augment(cfg) -> int:
+    p = _pipeline(cfg)
+    p.dataset()
+    print(f"wrote {p.run.root / 'dataset' / 'dataset.zarr'} and {p.run.root / 'atg' / 'stats.json'}")
+    return 0
+
+
+def _cmd_train(cfg) -> int:
+    p = _pipeline(cfg)
+    p.policy()
+    print(f"wrote {p.run.root / 'policy'}")
+    return 0
+
+
+def _cmd_eval(cfg) -> int:
+    p = _pipeline(cfg)
+    res = p.evaluate()
+    from opgen_jax.report.tables import results_table
+
+    print(results_table([res]))
+    return 0
+
+
+def _cmd_run(cfg) -> int:
+    import time
+
+    from opgen_jax.report.report import write_run_report
+    from opgen_jax.report.tables import results_table, timings_table
+
+    t0 = time.perf_counter()
+    p = _pipeline(cfg)
+    res = p.evaluate()
+    path = write_run_report(p.run.root)
+    print()
+    print(timings_table(p.run.timings, total=time.perf_counter() - t0))
+    print()
+    print(results_table([res]))
+    print(f"\nreport: {path}")
+    return 0
+
+
+def _cmd_table(cfg, args: list[str]) -> int:
+    from opgen_jax.report.report import write_table_report
+
+    if not args:
+        raise ConfigError("opgen table needs a folder of runs: opgen table <runs dir>")
+    print(f"wrote {write_table_report(args[0])}")
     return 0
 
 
 COMMANDS = {
     "demo": (_cmd_demo, "record a scripted demonstration: opgen demo task=mug run_dir=<dir> seed=0"),
+    "generate": (_cmd_generate, "novel views, radiance field and mesh: opgen generate generator=hull run_dir=<dir>"),
+    "augment": (_cmd_augment, "anchored trajectories + rendered, labelled dataset: opgen augment atg.variant=op"),
+    "train": (_cmd_train, "train the diffusion policy on <run_dir>/dataset/dataset.zarr"),
+    "eval": (_cmd_eval, "closed-loop Narrow/Omni evaluation: opgen eval run_dir=<dir>"),
+    "run": (_cmd_run, "the whole pipeline, demo -> report: opgen run task=mug method=op_gen preset=auto"),
+    "table": (_cmd_table, "aggregate runs into the paper's tables: opgen table <runs dir>"),
 }
 
 
@@ -87,6 +155,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if command not in COMMANDS:
             raise ConfigError(f"unknown command '{command}'; valid: {', '.join(COMMANDS)}")
+        if command == "table":
+            paths = [a for a in overrides if "=" not in a]
+            cfg = compose_config([a for a in overrides if "=" in a])
+            return _cmd_table(cfg, paths)
         cfg = compose_config(overrides)
         return COMMANDS[command][0](cfg)
     except OpgenError as e:

@@ -9,6 +9,13 @@ from __future__ import annotations
 import dataclasses
 import typing
 
+from opgen_jax.atg.config import ATGConfig
+from opgen_jax.augment.config import AugmentConfig
+from opgen_jax.collision.config import SDFConfig
+from opgen_jax.evaluate.config import EvalConfig
+from opgen_jax.generation.config import GenerationConfig
+from opgen_jax.nerf.config import NerfConfig
+from opgen_jax.policy.config import PolicyConfig
 from opgen_jax.world.demonstrator import DemoConfig
 
 __all__ = ["TaskConfig", "OpgenConfig", "register_configs", "to_library"]
@@ -35,7 +42,17 @@ class OpgenConfig:
 
     Attributes:
       task: the task.
+      method: the method of the paper's Table I: no_aug, op_pcd, spartn, op_gen, ub, ggmp.
       demo: how the scripted demonstration is recorded.
+      generator: novel views (the method picks the generator; `op_gen` takes
+        `generator.generator`, default `hull`).
+      nerf: the radiance field fitted to the views.
+      mesh_resolution: marching-cubes grid for the collision mesh.
+      sdf: the signed-distance grid of that mesh.
+      atg: anchored trajectory generation (`atg.variant` for Table II).
+      augment: rendering and labelling (`augment.num_points` is K).
+      policy: the diffusion policy.
+      eval: closed-loop evaluation.
       preset_name: the preset that set the sizes (smoke, cpu, paper; `auto` resolves to one).
       run_dir: output folder; default `runs/<task>-<method>-<timestamp>`.
       seed: master seed; every stage derives its key from it.
@@ -43,7 +60,16 @@ class OpgenConfig:
     """
 
     task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
+    method: str = "op_gen"
     demo: DemoConfig = dataclasses.field(default_factory=DemoConfig)
+    generator: GenerationConfig = dataclasses.field(default_factory=GenerationConfig)
+    nerf: NerfConfig = dataclasses.field(default_factory=NerfConfig)
+    mesh_resolution: int = 128
+    sdf: SDFConfig = dataclasses.field(default_factory=SDFConfig)
+    atg: ATGConfig = dataclasses.field(default_factory=ATGConfig)
+    augment: AugmentConfig = dataclasses.field(default_factory=AugmentConfig)
+    policy: PolicyConfig = dataclasses.field(default_factory=PolicyConfig)
+    eval: EvalConfig = dataclasses.field(default_factory=EvalConfig)
     preset_name: str = "smoke"
     run_dir: str | None = None
     seed: int = 0

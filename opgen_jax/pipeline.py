@@ -4,16 +4,32 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
+import hashlib
 import json
 import time
+import zlib
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from opgen_jax.config import OpgenConfig
+from opgen_jax.errors import ConfigError
 from opgen_jax.io import atomic_path, write_json
 
-__all__ = ["RunDir", "resolve_run_dir", "warp_device", "stage_demo", "load_task"]
+__all__ = [
+    "METHODS",
+    "MethodSpec",
+    "Pipeline",
+    "RunDir",
+    "config_key",
+    "method_spec",
+    "run_stage",
+    "resolve_run_dir",
+    "warp_device",
+    "stage_demo",
+    "load_task",
+]
 
 
 def warp_device(cfg: OpgenConfig) -> str:
@@ -65,6 +81,64 @@ class RunDir:
         self.timings[stage] = round(float(seconds), 3)
         write_json(self.timings, self.root / "timings.json")
 
+    # --- stage cache -------------------------------------------------------------------------
+    def marker(self, stage: str) -> Path:
+        return self.root / ".stages" / f"{stage}.json"
+
+    def is_done(self, stage: str, key: str, outputs: Sequence[str]) -> bool:
+        """A stage is done when its marker holds `key` and all its outputs exist."""
+        m = self.marker(stage)
+        if not m.exists():
+            return False
+        try:
+            ok = json.loads(m.read_text()).get("key") == key
+        except json.JSONDecodeError:
+            return False
+        return ok and all((self.root / o).exists() for o in outputs)
+
+    def mark_done(self, stage: str, key: str, seconds: float) -> None:
+        """Written last, after every output of the stage is complete (each written atomically)."""
+        write_json({"key": key, "seconds": round(seconds, 3),
+                    "finished": _dt.datetime.now().isoformat(timespec="seconds")}, self.marker(stage))
+
+
+def config_key(*parts) -> str:
+    """A short stable hash of config dataclasses / values (the stage cache key)."""
+
+    def plain(x):
+        if dataclasses.is_dataclass(x):
+            return {f.name: plain(getattr(x, f.name)) for f in dataclasses.fields(x)}
+        if isinstance(x, (list, tuple)):
+            return [plain(v) for v in x]
+        if isinstance(x, dict):
+            return {str(k): plain(v) for k, v in sorted(x.items())}
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+        return x
+
+    blob = json.dumps([plain(p) for p in parts], sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def run_stage(run: RunDir, stage: str, key: str, outputs: Sequence[str], fn: Callable[[], object],
+              *, log: Callable[[str], None] = print) -> bool:
+    """Runs `fn` unless the cached output for `key` is complete; records its time.
+
+    Returns:
+      True when the stage ran, False when it was reused.
+    """
+    if run.is_done(stage, key, outputs):
+        log(f"[{stage}] reusing {', '.join(outputs)} (cache key {key})")
+        return False
+    log(f"[{stage}] running")
+    t0 = time.perf_counter()
+    fn()
+    dt = time.perf_counter() - t0
+    run.record(stage, dt)
+    run.mark_done(stage, key, dt)
+    log(f"[{stage}] done in {dt:.1f} s")
+    return True
+
 
 def load_task(cfg: OpgenConfig):
     """The Task named by `cfg.task` (built-in or custom mesh)."""
@@ -98,3 +172,316 @@ def stage_demo(cfg: OpgenConfig, run: RunDir):
     save_png(sheet, run.path("demo", "contact_sheet.png"))
     run.record("demo", time.perf_counter() - t0)
     return demo
+
+
+# --- methods (paper Table I) -----------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class MethodSpec:
+    """What a method of Table I does with the demonstration.
+
+    Attributes:
+      generator: novel-view generator ("" = the config's `generator.generator`), None = no views.
+      renderer: what renders the augmented views: "field", "generator", "gt" or None (no ATG:
+        the demonstration's own frames are the dataset).
+      policy: whether a policy is trained (GGMP plans and executes open loop instead).
+    """
+
+    generator: str | None
+    renderer: str | None
+    policy: bool = True
+
+
+METHODS = {
+    "no_aug": MethodSpec(generator=None, renderer=None),
+    "op_pcd": MethodSpec(generator="pcd", renderer="generator"),
+    "spartn": MethodSpec(generator="partial", renderer="field"),
+    "op_gen": MethodSpec(generator="", renderer="field"),
+    "ub": MethodSpec(generator="scan", renderer="field"),
+    "ggmp": MethodSpec(generator="", renderer=None, policy=False),
+}
+
+
+def method_spec(name: str) -> MethodSpec:
+    if name not in METHODS:
+        raise ConfigError(f"unknown method '{name}'; valid: {', '.join(METHODS)}")
+    return METHODS[name]
+
+
+def generator_name(cfg: OpgenConfig) -> str | None:
+    spec = method_spec(cfg.method)
+    if spec.generator is None:
+        return None
+    return spec.generator or cfg.generator.generator
+
+
+def _key(cfg: OpgenConfig, stage: str):
+    import jax
+
+    return jax.random.fold_in(jax.random.PRNGKey(cfg.seed), zlib.crc32(stage.encode()))
+
+
+# --- the stages --------------------------------------------------------------------------------
+
+class Pipeline:
+    """Runs the stages of one run directory, each cached by the hash of what it depends on."""
+
+    def __init__(self, cfg: OpgenConfig, run: RunDir, *, log: Callable[[str], None] = print):
+        self.cfg, self.run, self.log = cfg, run, log
+        self.device = warp_device(cfg)
+        self.spec = method_spec(cfg.method)
+        self._task = None
+        k_task = config_key(cfg.task, cfg.seed)
+        k_demo = config_key(k_task, cfg.demo)
+        gen = generator_name(cfg)
+        k_gen = config_key(k_demo, gen, cfg.generator if gen else None, cfg.nerf if gen else None, cfg.mesh_resolution)
+        k_atg = config_key(k_gen, cfg.sdf, cfg.atg, cfg.augment.num_points, cfg.task)
+        k_data = config_key(k_atg, cfg.augment, self.spec)
+        k_policy = config_key(k_data, cfg.policy)
+        k_eval = config_key(k_policy, cfg.eval)
+        self.keys = {"demo": k_demo, "generate": k_gen, "atg": k_atg, "dataset": k_data,
+                     "policy": k_policy, "eval": k_eval}
+
+    # cached artefacts ----------------------------------------------------------------------
+    @property
+    def task(self):
+        if self._task is None:
+            self._task = load_task(self.cfg)
+        return self._task
+
+    def demo(self):
+        from opgen_jax.demo import load_demo
+
+        run_stage(self.run, "demo", self.keys["demo"], ["demo/demo.zarr"],
+                  lambda: stage_demo(self.cfg, self.run), log=self.log)
+        return load_demo(self.run.root / "demo" / "demo.zarr")
+
+    def generate(self) -> None:
+        """Views from the method's generator, a field fitted to them, and its mesh."""
+        name = generator_name(self.cfg)
+        if name is None:
+            return
+        run_stage(self.run, "generate", self.keys["generate"],
+                  ["generation/views.npz", "nerf", "mesh/object.obj"], self._generate, log=self.log)
+
+    def _generate(self) -> None:
+        from opgen_jax import nerf
+        from opgen_jax.generation.stage import run_generation
+        from opgen_jax.mesh import export_obj, extract_mesh, mesh_report
+
+        demo = self.demo()
+        gcfg = dataclasses.replace(self.cfg.generator, generator=generator_name(self.cfg))
+        k_gen, k_fit = jax_split(_key(self.cfg, "generate"))
+        res = run_generation(demo, self.task, gcfg, k_gen, self.run.path("generation", "x").parent,
+                             nerf_cfg=self.nerf_cfg(), device=self.device)
+        field = res.get("field")
+        if field is None:
+            self.log(f"[generate] fitting the radiance field to {res['n_views']} views")
+            field = nerf.fit(res["views"], self.nerf_cfg(), k_fit)
+        nerf.save_field(field, self.run.path("nerf"))
+        mesh = extract_mesh(field, resolution=self.cfg.mesh_resolution)
+        export_obj(mesh, self.run.path("mesh", "object.obj"))
+        rep = mesh_report(mesh)
+        metrics = dict(res.get("metrics") or {})
+        metrics["mesh"] = dataclasses.asdict(rep) if dataclasses.is_dataclass(rep) else dict(rep._asdict())
+        from opgen_jax.mesh import chamfer_distance
+
+        metrics["mesh"]["chamfer_to_true_m"] = float(chamfer_distance(mesh, self.task.mesh))
+        metrics["timings"] = res.get("timings", {})
+        write_json(metrics, self.run.path("generation", "metrics.json"))
+
+    def nerf_cfg(self):
+        """The field config with its scene box around the demo's object centre."""
+        c = self.cfg.nerf
+        center = tuple(float(x) for x in np.asarray(self.task.object_center))
+        return dataclasses.replace(c, center=center)
+
+    def mesh(self):
+        import trimesh
+
+        return trimesh.load(self.run.root / "mesh" / "object.obj", force="mesh", process=False)
+
+    def atg(self) -> None:
+        if self.spec.renderer is None:
+            return
+        self.generate()
+        run_stage(self.run, "atg", self.keys["atg"], ["atg/trajectories.npz", "atg/stats.json"],
+                  self._atg, log=self.log)
+
+    def planning_task(self, demo):
+        """The task as the method knows it: the generated mesh, the demo's bottleneck and centre."""
+        return dataclasses.replace(self.task, mesh=self.mesh(), bottleneck=np.asarray(demo.bottleneck_pose, np.float64),
+                                   object_center=np.asarray(demo.object_center, np.float64))
+
+    def _atg(self) -> None:
+        from opgen_jax.atg import generate_trajectories
+        from opgen_jax.collision import WarpMesh, bake_sdf
+        from opgen_jax.report.plots import plot_trajectories_3d
+
+        demo = self.demo()
+        ptask = self.planning_task(demo)
+        sdf = bake_sdf(ptask.mesh, voxel_size=self.cfg.sdf.voxel_size, padding=self.cfg.sdf.padding,
+                       device=self.device, sign=self.cfg.sdf.sign)
+        handle = WarpMesh(ptask.mesh, device=self.device, sign=self.cfg.sdf.sign)
+        acfg = dataclasses.replace(self.cfg.atg, num_points=self.cfg.augment.num_points)
+        trajs, stats = generate_trajectories(_key(self.cfg, "atg"), ptask, sdf, handle, acfg, demo.T_eef_cam)
+        stats = dict(stats)
+        stats["collision_fraction_true_object"] = true_collision_fraction(
+            self.task.mesh, np.asarray(trajs.poses), device=self.device)
+        arrays = {k: np.asarray(getattr(trajs, k)) for k in ("poses", "episode_ends", "starts", "anchors", "lengths")}
+        with atomic_path(self.run.path("atg", "trajectories.npz")) as tmp:
+            with open(tmp, "wb") as f:
+                np.savez_compressed(f, **arrays)
+        write_json(stats, self.run.path("atg", "stats.json"))
+        plot_trajectories_3d(self.run.path("atg", "trajectories.png"), ptask.mesh, arrays["poses"],
+                             arrays["episode_ends"], anchors=arrays["anchors"], bottleneck=ptask.bottleneck,
+                             title=f"{self.cfg.task.name}: {self.cfg.atg.variant}, {len(arrays['episode_ends'])} "
+                                   f"trajectories, {len(arrays['poses'])} points")
+
+    def dataset(self) -> None:
+        if not self.spec.policy:
+            return
+        self.atg()
+        run_stage(self.run, "dataset", self.keys["dataset"], ["dataset/dataset.zarr"], self._dataset, log=self.log)
+
+    def render_fn(self, demo):
+        """The renderer of augmented views for this method (DESIGN.md §5)."""
+        renderer = self.spec.renderer if self.cfg.augment.renderer == "field" else self.cfg.augment.renderer
+        if renderer == "field":
+            from opgen_jax import nerf
+
+            field = nerf.load_field(self.run.root / "nerf")
+
+            def render_field(cams):
+                rgb, _, _ = nerf.render(field, cams)
+                return nerf.to_uint8(rgb)
+
+            return render_field
+        if renderer == "gt":
+            return gt_segmented_renderer(self.task.mesh, self.device)
+        if renderer == "generator":
+            import jax
+
+            from opgen_jax.demo import segment_object
+            from opgen_jax.generation import get_generator
+            from opgen_jax.generation.select import input_views, select_input_frames
+
+            gcfg = dataclasses.replace(self.cfg.generator, generator=generator_name(self.cfg))
+            gen = get_generator(gcfg.generator, gcfg, task=self.task, device=self.device)
+            inputs = input_views(demo, select_input_frames(demo, gcfg.n_inputs))
+            key = _key(self.cfg, "render")
+
+            def render_gen(cams):
+                v = gen.generate(inputs, cams, key)
+                return segment_object(np.asarray(v.images), np.asarray(v.masks))
+
+            del jax
+            return render_gen
+        raise ConfigError(f"unknown augment.renderer '{renderer}'; valid: field, gt, generator")
+
+    def _dataset(self) -> None:
+        from opgen_jax.augment.stage import build_dataset
+        from opgen_jax.demo import segment_object
+        from opgen_jax.report.images import contact_sheet, save_png
+
+        demo = self.demo()
+        common = dict(bottleneck=np.asarray(demo.bottleneck_pose), T_eef_cam=demo.T_eef_cam,
+                      intrinsics=demo.intrinsics, cfg=self.cfg.augment)
+        out = self.run.path("dataset", "dataset.zarr")
+        attrs = {"task": self.cfg.task.name, "method": self.cfg.method, "variant": self.cfg.atg.variant}
+        if self.spec.renderer is None:  # no_aug: the demo's own motion phase
+            b = demo.bottleneck_index + 1
+            images = segment_object(demo.images[:b], demo.masks[:b])
+            summary = build_dataset(out, demo.eef_poses[:b], np.array([b]), render_fn=None, images=images,
+                                    attrs=attrs, **common)
+        else:
+            with np.load(self.run.root / "atg" / "trajectories.npz") as z:
+                poses, ends = z["poses"], z["episode_ends"]
+            summary = build_dataset(out, poses, ends, render_fn=self.render_fn(demo), attrs=attrs, **common)
+        from opgen_jax.augment.dataset import load_dataset
+
+        ds = load_dataset(out)
+        idx = np.linspace(0, len(ds.img) - 1, min(32, len(ds.img))).round().astype(int)
+        labels = [f"#{i} g={ds.action[i, 0, 6]:.0f}\nw={ds.weight[i]:.2f}" for i in idx]
+        save_png(contact_sheet(ds.img[idx], labels, cols=8, scale=2,
+                               title=f"{self.cfg.method}: {len(ds.img)} samples, "
+                                     f"{summary['near_fraction'] * 100:.1f}% near the bottleneck"),
+                 self.run.path("dataset", "contact_sheet.png"))
+        write_json(summary, self.run.path("dataset", "summary.json"))
+
+    def policy(self) -> None:
+        if not self.spec.policy:
+            return
+        self.dataset()
+        run_stage(self.run, "policy", self.keys["policy"], ["policy/metrics.json"], self._policy, log=self.log)
+
+    def _policy(self) -> None:
+        from opgen_jax.policy import train_policy
+
+        train_policy(self.run.root / "dataset" / "dataset.zarr", self.run.path("policy", "x").parent,
+                     self.cfg.policy, _key(self.cfg, "policy"))
+
+    def evaluate(self) -> dict:
+        self.policy()
+        run_stage(self.run, "eval", self.keys["eval"], ["eval/results.json"], self._evaluate, log=self.log)
+        return json.loads((self.run.root / "eval" / "results.json").read_text())
+
+    def _evaluate(self) -> None:
+        from opgen_jax.evaluate import Simulator, evaluate_policy
+
+        demo = self.demo()
+        sim = Simulator.from_render_fn(gt_segmented_renderer(self.task.mesh, self.device, with_masks=True),
+                                       demo.T_eef_cam, demo.intrinsics, mesh=self.task.mesh, name="gt")
+        if self.spec.policy:
+            from opgen_jax.policy import Policy
+
+            policy = Policy.load(self.run.root / "policy")
+            policy_fn = policy.act
+        else:
+            policy_fn = self.ggmp_policy(demo)
+        res = evaluate_policy(policy_fn, self.task, self.cfg.eval, _key(self.cfg, "eval"), simulator=sim,
+                              T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics)
+        res = {k: v for k, v in res.items() if k != "simulator"}
+        out = {"task": self.cfg.task.name, "method": self.cfg.method, "generator": generator_name(self.cfg),
+               "variant": self.cfg.atg.variant, "seed": self.cfg.seed, **res,
+               "timings": {**(res.get("timings") or {}), "stages": dict(self.run.timings)}}
+        write_json(out, self.run.path("eval", "results.json"))
+
+    def ggmp_policy(self, demo):
+        raise ConfigError("method=ggmp is not implemented yet (render-and-compare pose estimation + "
+                          "open-loop planning); use no_aug, op_pcd, spartn, op_gen or ub")
+
+
+def jax_split(key):
+    import jax
+
+    return tuple(jax.random.split(key))
+
+
+def gt_segmented_renderer(mesh, device, *, with_masks: bool = False):
+    """The ground-truth renderer, the object segmented onto the constant background."""
+    from opgen_jax.demo import segment_object
+    from opgen_jax.world.render import build_scene, render
+
+    scene = build_scene(mesh, device=device)
+
+    def fn(cams):
+        out = render(scene, cams)
+        img = segment_object(out.rgb, out.mask)
+        return (img, out.mask) if with_masks else img
+
+    return fn
+
+
+def true_collision_fraction(mesh, eef_poses: np.ndarray, *, device: str, margin: float = 0.0) -> float:
+    """Share of poses at which any EEF sphere penetrates the TRUE object (exact warp query)."""
+    import jax.numpy as jnp
+
+    from opgen_jax.collision import WarpMesh, eef_sphere_centres, eef_spheres, query_sdf
+
+    spheres = eef_spheres()
+    handle = WarpMesh(mesh, device=device)
+    centres = np.asarray(eef_sphere_centres(jnp.asarray(eef_poses, jnp.float32), spheres))  # (K, S, 3)
+    d = np.asarray(query_sdf(centres.reshape(-1, 3), handle, impl="warp")).reshape(centres.shape[:-1])
+    clear = d - np.asarray(spheres.radii)[None]
+    return float(np.mean(np.any(clear < -margin, axis=-1)))

@@ -1,3 +1,10 @@
 # @package _global_
-# The paper's scale (K = 20000 points, 100k policy steps, 100 rollouts per start set); for a GPU.
+# paper: the paper's scale for one GPU (K = 20000, 100k policy steps, 100 rollouts per start set;
+# the paper used 10). DESIGN.md §7: about 15 minutes on one H100 for demo -> report.
 preset_name: paper
+augment:
+  num_points: 20000
+policy:
+  num_steps: 100000
+eval:
+  n_starts: 100

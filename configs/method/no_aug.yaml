@@ -1,0 +1,3 @@
+# @package _global_
+# No Aug: the single demonstration's motion phase only (the lower bound of Table I).
+method: no_aug

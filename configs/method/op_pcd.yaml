@@ -1,0 +1,3 @@
+# @package _global_
+# OP-PCD: the demo's RGB-D point cloud, outliers removed, splatted at the augmented poses.
+method: op_pcd

@@ -1,0 +1,3 @@
+# @package _global_
+# SPARTN: a partial radiance field from the demonstration's own views, augmented like OP-Gen.
+method: spartn
