@@ -68,7 +68,7 @@ def _psnr(a, b) -> float:
 
 def bench_nerf(n_views: int = 100, res: int = 64, target_psnr: float = 30.0, device=None,
                cfg: NerfConfig | None = None, max_steps: int = 5000, render_views: int = 2000,
-               seed: int = 0) -> dict:
+               seed: int = 0, render_chunk: int = 2**16) -> dict:
     """Fit-to-target time and render throughput.
 
     Args:
@@ -80,6 +80,7 @@ def bench_nerf(n_views: int = 100, res: int = 64, target_psnr: float = 30.0, dev
       max_steps: give up after this many steps.
       render_views: cameras rendered in the throughput measurement.
       seed: PRNG seed.
+      render_chunk: rays per network call in the throughput measurement.
 
     Returns:
       dict with device, time_to_target_s (None if not reached), steps, psnr, compile_s,
@@ -117,11 +118,11 @@ def bench_nerf(n_views: int = 100, res: int = 64, target_psnr: float = 30.0, dev
         reached = log["psnr"] >= target_psnr
 
         cams = _cameras(render_views, res, phase=0.3)
-        jax.block_until_ready(render(field, cams))
+        jax.block_until_ready(render(field, cams, chunk=render_chunk))
         times = []
         for _ in range(3):
             t0 = time.perf_counter()
-            jax.block_until_ready(render(field, cams))
+            jax.block_until_ready(render(field, cams, chunk=render_chunk))
             times.append(time.perf_counter() - t0)
         rays = render_views * res * res
     return {

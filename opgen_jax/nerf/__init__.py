@@ -4,7 +4,15 @@ from opgen_jax.nerf.config import NerfConfig
 from opgen_jax.nerf.encoding import hash_encode, level_resolutions
 from opgen_jax.nerf.field import Field, density, init_field, radiance
 from opgen_jax.nerf.io import load_field, save_field
-from opgen_jax.nerf.render import composite, ray_aabb, render, render_rays, to_uint8
+from opgen_jax.nerf.render import (
+    composite,
+    distortion_loss,
+    ray_aabb,
+    render,
+    render_rays,
+    to_uint8,
+    volume_weights,
+)
 from opgen_jax.nerf.train import TrainState, fit, ray_data, train_chunk, train_init
 
 __all__ = [
@@ -23,6 +31,8 @@ __all__ = [
     "hash_encode",
     "level_resolutions",
     "composite",
+    "volume_weights",
+    "distortion_loss",
     "ray_aabb",
     "ray_data",
     "train_init",
