@@ -89,6 +89,26 @@ def _cmd_table(cfg, args: list[str]) -> int:
     return 0
 
 
+def _cmd_bench(cfg, args: list[str]) -> int:
+    from opgen_jax.bench import run_bench
+
+    stages, small, out = [], False, None
+    it = iter(args)
+    for a in it:
+        if a == "--stage":
+            stages.append(next(it, ""))
+        elif a.startswith("--stage="):
+            stages.append(a.split("=", 1)[1])
+        elif a == "--small":
+            small = True
+        elif a.startswith("--out="):
+            out = a.split("=", 1)[1]
+        else:
+            raise ConfigError(f"opgen bench: unknown argument '{a}' (use --stage NAME, --small, --out=FILE)")
+    run_bench(stages or None, small=small, out=out)
+    return 0
+
+
 COMMANDS = {
     "demo": (_cmd_demo, "record a scripted demonstration: opgen demo task=mug run_dir=<dir> seed=0"),
     "generate": (_cmd_generate, "novel views, radiance field and mesh: opgen generate generator=hull run_dir=<dir>"),
@@ -96,6 +116,7 @@ COMMANDS = {
     "train": (_cmd_train, "train the diffusion policy on <run_dir>/dataset/dataset.zarr"),
     "eval": (_cmd_eval, "closed-loop Narrow/Omni evaluation: opgen eval run_dir=<dir>"),
     "run": (_cmd_run, "the whole pipeline, demo -> report: opgen run task=mug method=op_gen preset=auto"),
+    "bench": (_cmd_bench, "benchmark the stages: opgen bench [--stage render|nerf|atg|policy|eval] [--small]"),
     "table": (_cmd_table, "aggregate runs into the paper's tables: opgen table <runs dir>"),
 }
 
@@ -155,6 +176,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if command not in COMMANDS:
             raise ConfigError(f"unknown command '{command}'; valid: {', '.join(COMMANDS)}")
+        if command == "bench":
+            return _cmd_bench(None, overrides)
         if command == "table":
             paths = [a for a in overrides if "=" not in a]
             cfg = compose_config([a for a in overrides if "=" in a])

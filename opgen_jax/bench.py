@@ -1,0 +1,96 @@
+"""`opgen bench`: every stage's benchmark, warm-up excluded, medians of repeats, device printed.
+
+The measuring functions live beside the code they measure (`world.render.bench_render`,
+`evaluate.bench.bench_rollouts`) or in `experiments/bench/` (radiance field, ATG, policy), which
+is loaded from the source checkout.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from opgen_jax.errors import ConfigError
+
+__all__ = ["STAGES", "run_bench"]
+
+_EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments" / "bench"
+
+
+def _from_experiments(module: str, fn: str) -> Callable:
+    path = _EXPERIMENTS / f"{module}.py"
+    if not path.exists():
+        raise ConfigError(f"benchmark {path} not found: run `opgen bench` from a source checkout")
+    spec = importlib.util.spec_from_file_location(f"opgen_bench_{module}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return getattr(mod, fn)
+
+
+def _render(small: bool) -> dict:
+    from opgen_jax.world.render import bench_render
+
+    out = {"gt_1000_cameras": bench_render(n_cameras=200 if small else 1000, repeats=3 if small else 5)}
+    if not small:
+        out["gt_20000_cameras"] = bench_render(n_cameras=20000, repeats=3)
+    return out
+
+
+def _nerf(small: bool) -> dict:
+    return _from_experiments("nerf_bench", "bench_nerf")(**({"n_views": 40, "max_steps": 600} if small else {}))
+
+
+def _atg(small: bool) -> dict:
+    return _from_experiments("atg_bench", "bench_atg")(num_points=2000 if small else 20000, repeats=1 if small else 3)
+
+
+def _policy(small: bool) -> dict:
+    from opgen_jax.policy import PolicyConfig
+
+    fn = _from_experiments("policy_bench", "bench_policy")
+    if small:
+        return fn(batch_sizes=(64,), steps=20, repeats=1,
+                  cfg=PolicyConfig(resnet_width=8, down_dims=(32, 64), diffusion_step_embed_dim=32))
+    return fn()
+
+
+def _eval(small: bool) -> dict:
+    from opgen_jax.evaluate.bench import bench_rollouts
+
+    return bench_rollouts(n=20 if small else 200, steps=40 if small else 200)
+
+
+STAGES: dict[str, Callable[[bool], dict]] = {
+    "render": _render,
+    "nerf": _nerf,
+    "atg": _atg,
+    "policy": _policy,
+    "eval": _eval,
+}
+
+
+def run_bench(stages: list[str] | None = None, *, small: bool = False, out: str | None = None) -> dict:
+    """Runs the named stage benchmarks (all by default) and returns {stage: figures}."""
+    import jax
+
+    stages = stages or list(STAGES)
+    bad = [s for s in stages if s not in STAGES]
+    if bad:
+        raise ConfigError(f"unknown bench stage(s) {bad}; valid: {', '.join(STAGES)}")
+    dev = jax.devices()[0]
+    results = {"device": f"{dev.platform}:{getattr(dev, 'device_kind', '')}",
+               "date": time.strftime("%Y-%m-%d"), "small": small}
+    for s in stages:
+        print(f"[bench] {s} ...", flush=True)
+        t0 = time.perf_counter()
+        results[s] = STAGES[s](small)
+        print(f"[bench] {s} done in {time.perf_counter() - t0:.1f} s", flush=True)
+    if out:
+        from opgen_jax.io import write_json
+
+        write_json(results, out)
+    print(json.dumps(results, indent=1, default=str)[:20000])
+    return results

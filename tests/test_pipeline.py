@@ -1,0 +1,133 @@
+"""End to end through the real CLI at smoke size: outputs, the stage cache, kill -9 and resume."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from opgen_jax.augment.dataset import load_dataset
+
+# smoke preset, shrunk further so the CI suite stays short; every stage still runs for real
+TINY = [
+    "preset=smoke", "device=cpu", "seed=0",
+    "demo.motion_seconds=3.0",
+    "generator.n_queries=16", "generator.metric_rings=1", "generator.metric_per_ring=8",
+    "nerf.n_steps=150",
+    "mesh_resolution=48",
+    "atg.num_trajectories=4", "atg.num_iters=40",
+    "augment.num_points=96", "augment.render_batch=48",
+    "policy.num_steps=40", "policy.eval_every=20", "policy.steps_per_call=20",
+    "eval.n_starts=2", "eval.max_steps=8",
+]
+OUTPUTS = [
+    "config.yaml", "timings.json", "demo/demo.zarr", "demo/contact_sheet.png", "generation/views.npz",
+    "generation/metrics.json", "nerf", "mesh/object.obj", "atg/trajectories.npz", "atg/stats.json",
+    "atg/trajectories.png", "dataset/dataset.zarr", "dataset/contact_sheet.png", "policy/metrics.json",
+    "eval/results.json", "report/report.md",
+]
+
+
+def opgen_popen(run_dir, *extra):
+    env = dict(os.environ, JAX_PLATFORMS="cpu", PYTHONUNBUFFERED="1")
+    return subprocess.Popen([sys.executable, "-m", "opgen_jax.cli", "run", *TINY, f"run_dir={run_dir}", *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+
+
+def opgen_run(run_dir, *extra, timeout=1200):
+    p = opgen_popen(run_dir, *extra)
+    out, _ = p.communicate(timeout=timeout)
+    assert p.returncode == 0, out[-4000:]
+    return out
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    run = tmp_path_factory.mktemp("ref") / "run"
+    t0 = time.perf_counter()
+    out = opgen_run(run)
+    return run, out, time.perf_counter() - t0
+
+
+def test_run_writes_every_output(reference):
+    run, out, _ = reference
+    missing = [o for o in OUTPUTS if not (run / o).exists()]
+    assert not missing, missing
+    res = json.loads((run / "eval" / "results.json").read_text())
+    for key in ("task", "method", "generator", "variant", "seed", "narrow", "omni", "timings"):
+        assert key in res
+    for which in ("narrow", "omni"):
+        s = res[which]
+        assert s["n"] == 2 and 0 <= s["successes"] <= 2
+        for key in ("sr", "wci", "dist_mean", "collisions", "physical_successes"):
+            assert key in s
+        assert 0.0 <= s["wci"][0] <= s["sr"] <= s["wci"][1] <= 1.0
+    ds = load_dataset(run / "dataset" / "dataset.zarr")
+    assert ds.img.shape == (96, 64, 64, 3) and ds.action.shape == (96, 4, 7)
+    assert "success [95% CI]" in out and "policy training" in out  # the final tables
+    assert not list(run.rglob(".*tmp-*"))
+
+
+def test_rerun_reuses_everything(reference):
+    run, _, first = reference
+    before = (run / "eval" / "results.json").read_text()
+    t0 = time.perf_counter()
+    out = opgen_run(run)
+    again = time.perf_counter() - t0
+    for stage in ("demo", "generate", "atg", "dataset", "policy", "eval"):
+        assert f"[{stage}] reusing" in out, stage
+    assert (run / "eval" / "results.json").read_text() == before
+    assert again < 0.5 * first
+
+
+def test_changed_option_reruns_only_what_depends_on_it(reference):
+    run, _, _ = reference
+    out = opgen_run(run, "eval.max_steps=6")
+    for stage in ("demo", "generate", "atg", "dataset", "policy"):
+        assert f"[{stage}] reusing" in out, stage
+    assert "[eval] running" in out
+    opgen_run(run)  # back to the reference config for the tests below (eval reruns)
+
+
+def _kill_when(proc, run: Path, pattern: str, timeout=900):
+    """SIGKILLs `proc` as soon as something matching `pattern` exists under `run` (as kill -9)."""
+    t0 = time.time()
+    while not list(run.glob(pattern)):
+        if proc.poll() is not None:
+            raise AssertionError(f"the run finished before {pattern} appeared")
+        if time.time() - t0 > timeout:
+            proc.kill()
+            raise AssertionError(f"{pattern} never appeared")
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+
+
+# during dataset writing: its temporary store exists; during training: a checkpoint was saved
+@pytest.mark.parametrize("stage, pattern", [("dataset", "dataset/.dataset.zarr.tmp-*/data"),
+                                            ("policy", "policy/checkpoints/*/*")])
+def test_kill_and_resume_gives_the_same_result(reference, tmp_path, stage, pattern):
+    ref, _, _ = reference
+    run = tmp_path / "run"
+    proc = opgen_popen(run)
+    _kill_when(proc, run, pattern)
+    assert not (run / ".stages" / f"{stage}.json").exists()
+    out = opgen_run(run)
+    assert "[atg] reusing" in out and f"[{stage}] running" in out
+    a, b = load_dataset(ref / "dataset" / "dataset.zarr"), load_dataset(run / "dataset" / "dataset.zarr")
+    np.testing.assert_array_equal(a.img, b.img)
+    np.testing.assert_array_equal(a.action, b.action)
+    ma = json.loads((ref / "policy" / "metrics.json").read_text())
+    mb = json.loads((run / "policy" / "metrics.json").read_text())
+    np.testing.assert_allclose(ma["val_loss"], mb["val_loss"], rtol=1e-5)
+    ra = json.loads((ref / "eval" / "results.json").read_text())
+    rb = json.loads((run / "eval" / "results.json").read_text())
+    for which in ("narrow", "omni"):
+        assert ra[which]["successes"] == rb[which]["successes"]
+        np.testing.assert_allclose(ra[which]["dist_mean"], rb[which]["dist_mean"], rtol=1e-5)
+    assert not list(run.rglob(".*tmp-*"))
