@@ -6,3 +6,18 @@ defaults:
   - method: op_gen
   - preset: auto
   - _self_
+
+# Where hydra puts things: single runs write only to `run_dir`; a sweep (`opgen run -m ...`) puts
+# one run directory per job under runs/sweep-<time>/<overrides>. No working-directory changes.
+hydra:
+  run:
+    dir: .
+  sweep:
+    dir: runs/sweep-${now:%Y%m%d-%H%M%S}
+    subdir: ${hydra.job.override_dirname}
+  output_subdir: null
+  job:
+    chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [run_dir, device, hydra.launcher.n_jobs]

@@ -161,6 +161,88 @@ def compose_config(overrides: list[str]):
                           " (see configs/ for the groups and opgen_jax/config.py for the keys)") from None
 
 
+_LAUNCHER_PLUGINS = {
+    "joblib": ("hydra_plugins.hydra_joblib_launcher", "hydra-joblib-launcher"),
+    "submitit_slurm": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
+    "submitit_local": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
+    "ray": ("hydra_plugins.hydra_ray_launcher", "hydra-ray-launcher"),
+    "cluster_slurm": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
+    "cluster_ray": ("hydra_plugins.hydra_ray_launcher", "hydra-ray-launcher"),
+}
+
+
+def expand_sweep(overrides: list[str]) -> list[list[str]]:
+    """The override lists of every job of a sweep (cartesian product of `a=x,y` / `range(...)`)."""
+    import itertools
+
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    try:
+        parsed = OverridesParser.create().parse_overrides(overrides)
+    except HydraException as e:
+        raise ConfigError(str(e).splitlines()[0]) from None
+    axes = []
+    for o in parsed:
+        if o.key_or_group.startswith("hydra"):
+            continue
+        key = ("+" if o.is_add() else "") + o.key_or_group
+        values = list(o.sweep_string_iterator()) if o.is_sweep_override() else [o.get_value_element_as_str()]
+        axes.append([f"{key}={v}" for v in values])
+    return [list(combo) for combo in itertools.product(*axes)]
+
+
+def _validate_launcher(overrides: list[str]) -> None:
+    for o in overrides:
+        if o.startswith("hydra/launcher="):
+            name = o.split("=", 1)[1]
+            if name == "basic":
+                return
+            if name not in _LAUNCHER_PLUGINS:
+                raise ConfigError(f"unknown launcher '{name}'; valid: basic, {', '.join(_LAUNCHER_PLUGINS)}")
+            module, package = _LAUNCHER_PLUGINS[name]
+            import importlib.util
+
+            if importlib.util.find_spec(module) is None:
+                raise ConfigError(f"hydra/launcher={name} needs the package '{package}': "
+                                  f"pip install {package} (or pip install -e '.[cluster]')")
+
+
+def multirun(command: str, overrides: list[str]) -> int:
+    """`opgen <command> -m ...`: every job's config is composed and checked first, then hydra's
+    launcher (basic, joblib, submitit, ray) runs the jobs, each into its own run directory."""
+    jobs = expand_sweep(overrides)
+    _validate_launcher(overrides)
+    for job in jobs:  # fail before any work is done
+        compose_config(job)
+    print(f"sweep: {len(jobs)} job(s) of `opgen {command}`")
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf
+
+    from opgen_jax.config import register_configs, to_library
+
+    register_configs()
+
+    @hydra.main(config_path=str(CONFIG_DIR), config_name="config", version_base="1.3")
+    def _job(dcfg) -> None:
+        cfg = to_library(OmegaConf.to_object(dcfg))
+        if cfg.preset_name == "auto":
+            cfg = compose_config([*HydraConfig.get().overrides.task, f"preset={'paper' if _has_cuda() else 'cpu'}"])
+        if cfg.run_dir is None:
+            hc = HydraConfig.get()
+            cfg.run_dir = str(Path(hc.sweep.dir) / (hc.sweep.subdir or str(hc.job.num)))
+        COMMANDS[command][0](cfg)
+
+    argv = sys.argv
+    try:
+        sys.argv = [argv[0], "--multirun", *overrides]
+        _job()
+    finally:
+        sys.argv = argv
+    return 0
+
+
 def _usage() -> str:
     lines = ["usage: opgen <command> [key=value ...]", "", "commands:"]
     lines += [f"  {name:9s} {help_}" for name, (_, help_) in COMMANDS.items()]
@@ -176,6 +258,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if command not in COMMANDS:
             raise ConfigError(f"unknown command '{command}'; valid: {', '.join(COMMANDS)}")
+        if "-m" in overrides or "--multirun" in overrides:
+            if command in ("bench", "table"):
+                raise ConfigError(f"opgen {command} takes no sweep (-m)")
+            return multirun(command, [o for o in overrides if o not in ("-m", "--multirun")])
         if command == "bench":
             return _cmd_bench(None, overrides)
         if command == "table":

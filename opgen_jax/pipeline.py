@@ -326,8 +326,10 @@ class Pipeline:
         acfg = dataclasses.replace(self.cfg.atg, num_points=self.cfg.augment.num_points)
         trajs, stats = generate_trajectories(_key(self.cfg, "atg"), ptask, sdf, handle, acfg, demo.T_eef_cam)
         stats = dict(stats)
-        stats["collision_fraction_true_object"] = true_collision_fraction(
-            self.task.mesh, np.asarray(trajs.poses), device=self.device)
+        # the planner saw the generated mesh; what counts is the true object (issue 4)
+        stats["collision_fraction_planning_mesh"] = stats.pop("collision_fraction")
+        stats["collision_fraction"] = true_collision_fraction(self.task.mesh, np.asarray(trajs.poses),
+                                                              device=self.device)
         arrays = {k: np.asarray(getattr(trajs, k)) for k in ("poses", "episode_ends", "starts", "anchors", "lengths")}
         with atomic_path(self.run.path("atg", "trajectories.npz")) as tmp:
             with open(tmp, "wb") as f:

@@ -49,3 +49,24 @@ def test_user_errors_are_one_line_exit_2(args, needle, tmp_path):
 def test_help_lists_commands():
     r = opgen("--help")
     assert r.returncode == 0 and "demo" in r.stdout
+
+
+def test_sweep_with_joblib_launcher(tmp_path):
+    sweep = tmp_path / "sweep"
+    r = opgen("demo", "-m", "task=mug,bin", "demo.image_size=24", "demo.motion_seconds=2", "device=cpu",
+              "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    made = sorted(p.parent.parent.name for p in sweep.glob("*/demo/demo.zarr"))
+    assert len(made) == 2 and any("task=mug" in m for m in made) and any("task=bin" in m for m in made)
+    for d in sweep.glob("*/demo/demo.zarr"):
+        assert load_demo(d).images.shape[1:] == (24, 24, 3)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (("demo", "-m", "task=mug,teapot"), "task/teapot"),  # one bad job stops the sweep before any work
+    (("demo", "-m", "task=mug", "hydra/launcher=nope"), "unknown launcher 'nope'"),
+])
+def test_sweep_is_validated_at_start(tmp_path, args, needle):
+    r = opgen(*args, f"hydra.sweep.dir={tmp_path / 's'}")
+    assert r.returncode == 2 and needle in r.stderr
+    assert not (tmp_path / "s").exists()
