@@ -101,6 +101,10 @@ class HullConfig:
     smooth_sigma: float = 0.8
     color_erode_px: int = 1
     visibility_tol: float = 2.0
+    relight: bool = True
+    keep_observed: bool = True
+    keep_observed_dilate: int = 1
+    min_shade: float = 0.3
 
 
 @dataclasses.dataclass

@@ -62,6 +62,7 @@ class HullModel:
     center: np.ndarray
     normal: np.ndarray
     mesh: trimesh.Trimesh
+    relit: bool = False
 
     def contains(self, points: np.ndarray, *, raw: bool = False) -> np.ndarray:
         """`(P,)` bool: the voxel containing each world point is occupied (False outside the grid)."""
@@ -163,6 +164,20 @@ def _mirror(occ: np.ndarray, origin: np.ndarray, voxel: float, center: np.ndarra
     return out.reshape(occ.shape)
 
 
+def _observed(views: Views, origin: np.ndarray, voxel: float, R: int, dilate: int) -> np.ndarray:
+    """`(R, R, R)` bool: voxels holding a back-projected object pixel with depth, dilated."""
+    from opgen_jax.generation.pcd import back_project
+
+    pts, _ = back_project(views)
+    out = np.zeros((R, R, R), bool)
+    j = np.floor((pts - origin) / voxel + 0.5).astype(np.int64)
+    j = j[np.all((j >= 0) & (j < R), axis=1)]
+    out[j[:, 0], j[:, 1], j[:, 2]] = True
+    if dilate > 0:
+        out = ndimage.binary_dilation(out, iterations=dilate)
+    return out
+
+
 def _largest_component(occ: np.ndarray) -> np.ndarray:
     lab, n = ndimage.label(occ)
     if n <= 1:
@@ -188,7 +203,7 @@ def _mesh_from_occupancy(occ: np.ndarray, origin: np.ndarray, voxel: float, sigm
 
 
 def _vertex_colours(mesh: trimesh.Trimesh, views: Views, hull_depth: np.ndarray, cfg: HullConfig,
-                    voxel: float, center: np.ndarray, n: np.ndarray) -> np.ndarray:
+                    voxel: float, center: np.ndarray, n: np.ndarray, shade: np.ndarray | None = None) -> np.ndarray:
     """`(V, 3)` uint8 vertex colours back-projected from the views where each vertex is visible."""
     v = np.asarray(mesh.vertices)
     normals = np.asarray(mesh.vertex_normals)
@@ -212,7 +227,10 @@ def _vertex_colours(mesh: trimesh.Trimesh, views: Views, hull_depth: np.ndarray,
         # frontal views, and near views (more pixels per surface area), dominate the blend
         scale = (intr.fx / np.maximum(z[i], 1e-6)) ** 2
         w = np.where(vis, (np.maximum(np.sum(normals * to_cam, axis=1), 0.0) + 0.05) * scale, 0.0)
-        acc += w[:, None] * np.asarray(views.images[i], np.float64)[pv, pu]
+        img = np.asarray(views.images[i], np.float64)
+        if shade is not None:  # de-shade: the albedo that the hull's own shading turns into the image
+            img = img / np.maximum(shade[i], cfg.min_shade)[..., None]
+        acc += w[:, None] * img[pv, pu]
         wsum += w
     seen = wsum > 0
     colours = np.full((len(v), 3), 153.0)
@@ -269,16 +287,25 @@ def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = Non
         )
     n = mirror_normal(views, center, cfg.symmetry)
     occ = carved & _mirror(carved, origin, voxel, center, n) if np.any(n) else carved
+    if np.any(n) and cfg.keep_observed and views.depth is not None:
+        # what the depth saw is there, symmetric or not (a mug's handle on one side)
+        occ |= carved & _observed(views, origin, voxel, R=carved.shape[0], dilate=cfg.keep_observed_dilate)
     if not occ.any():  # the object is far from symmetric about that plane: keep the raw carve
         occ = carved
     occ = _largest_component(occ)
     mesh = _mesh_from_occupancy(occ, origin, voxel, cfg.smooth_sigma)
+    mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.full((len(mesh.vertices), 4), 255, np.uint8))
     scene = build_scene(mesh, table=False, device=device)
     hull_depth = render(scene, views.cameras, shadows=False).depth
-    colours = _vertex_colours(mesh, views, hull_depth, cfg, voxel, center, n)
+    shade = None
+    if cfg.relight:
+        # the scene's shading of the hull (white albedo) at the inputs, self-shadows included
+        shade = render(scene, views.cameras, background=(0.0, 0.0, 0.0)).rgb[..., 0].astype(np.float64) / 255.0
+    colours = _vertex_colours(mesh, views, hull_depth, cfg, voxel, center, n, shade)
     mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.concatenate(
         [colours, np.full((len(colours), 1), 255, np.uint8)], axis=1))
-    model = HullModel(occupancy=occ, carved=carved, origin=origin, voxel=voxel, center=center, normal=n, mesh=mesh)
+    model = HullModel(occupancy=occ, carved=carved, origin=origin, voxel=voxel, center=center, normal=n, mesh=mesh,
+                      relit=bool(cfg.relight))
     _MODEL_CACHE.clear()  # one entry: a stage asks for the same inputs' model a few times
     _MODEL_CACHE[digest] = model
     return model
@@ -290,7 +317,10 @@ def render_hull(model: HullModel, cameras: Cameras, *, background=(1.0, 1.0, 1.0
     from opgen_jax.world.render import build_scene, render
 
     scene = build_scene(model.mesh, table=False, device=device)
-    out = render(scene, cameras, background=tuple(background), ambient=1.0, shadows=False)
+    if model.relit:  # albedo under the scene's light, as the GT renders
+        out = render(scene, cameras, background=tuple(background))
+    else:  # baked colours already hold the inputs' shading
+        out = render(scene, cameras, background=tuple(background), ambient=1.0, shadows=False)
     return out.to_views(cameras)
 
 
