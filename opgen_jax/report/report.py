@@ -1,4 +1,4 @@
-"""report.md for one run and for a folder of runs (the paper's Tables I and II)."""
+"""report.md for one run and for a folder of runs (the paper's Tables I and II, Fig. 5, Fig. 6, videos)."""
 
 from __future__ import annotations
 
@@ -6,10 +6,32 @@ import json
 import os
 from pathlib import Path
 
-from opgen_jax.io import atomic_path
-from opgen_jax.report.tables import markdown_table, results_table, timings_table
+import numpy as np
 
-__all__ = ["write_run_report", "write_table_report", "collect_results"]
+from opgen_jax.io import atomic_path
+from opgen_jax.report.tables import (
+    METHOD_ORDER,
+    SETS,
+    markdown_table,
+    results_table,
+    table1,
+    table1_column,
+    table2,
+    timings_table,
+    total_table,
+)
+
+__all__ = ["write_run_report", "write_table_report", "collect_results", "scan_runs", "collection_seconds",
+           "GRID_GENERATORS", "SCAN_VIEWS_PER_S"]
+
+# The Upper Bound's extra data: a full scan. The paper gives 90 s of data collection for UB against
+# 10 s for a demonstration (Table I), i.e. ~80 s for a ~600-view scan: ~7.5 views per second.
+SCAN_VIEWS_PER_S = 7.5
+# Rows of the rendering grid (paper Fig. 5), by generator, with the method they stand for.
+GRID_GENERATORS = {"scan": "scan (UB)", "hull": "hull (OP-Gen)", "partial": "partial (SPARTN)",
+                   "pcd": "pcd (OP-PCD)"}
+# Viewpoints of the rendering grid: azimuth offsets from the demo's side (0 = the demo's view).
+GRID_AZIMUTHS_DEG = (0.0, 45.0, 90.0, 180.0, 270.0)
 
 
 def _rel(p: Path, root: Path) -> str:
@@ -17,7 +39,8 @@ def _rel(p: Path, root: Path) -> str:
 
 
 def write_run_report(run_dir: str | os.PathLike) -> Path:
-    """Writes `<run>/report/report.md`: timings, success table, generation metrics, pictures."""
+    """Writes `<run>/report/report.md`: timings, success table, generation metrics, pictures, and
+    links to any rollout videos under `<run>/report/videos/`."""
     root = Path(run_dir)
     out = root / "report" / "report.md"
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -25,18 +48,23 @@ def write_run_report(run_dir: str | os.PathLike) -> Path:
     cfg = root / "config.yaml"
     res_path = root / "eval" / "results.json"
     if res_path.exists():
-        res = json.loads(res_path.read_text())
+        try:
+            res = json.loads(res_path.read_text())
+            table = results_table([res])
+        except (ValueError, KeyError, TypeError) as e:
+            table = f"(eval/results.json unreadable: {type(e).__name__}: {e})"
         lines += ["## Closed-loop success (visual simulator)", "",
                   "Success: the EEF within 1 cm of the bottleneck when the policy commands the skill. "
                   "Intervals are 95% Wilson score intervals. 'physical': the skill replayed in MuJoCo "
-                  "from where the policy stopped achieved the task.", "", results_table([res]), ""]
+                  "from where the policy stopped achieved the task.", "", table, ""]
     timings = root / "timings.json"
     if timings.exists():
         lines += ["## Computing statistics", "", timings_table(json.loads(timings.read_text())), ""]
     gm = root / "generation" / "metrics.json"
     if gm.exists():
         m = json.loads(gm.read_text())
-        rows = [(k, f"{m[k]:.3f}") for k in ("psnr", "ssim", "ssim_object") if isinstance(m.get(k), (int, float))]
+        rows = [(k, f"{m[k]:.3f}") for k in ("psnr", "ssim", "ssim_object", "ssim_object_opposite")
+                if isinstance(m.get(k), (int, float))]
         if "ssim_by_azimuth" in m:
             rows.append(("ssim by azimuth (0° = demo view)", ", ".join(f"{v:.2f}" for v in m["ssim_by_azimuth"])))
         if "mesh" in m:
@@ -51,6 +79,9 @@ def write_run_report(run_dir: str | os.PathLike) -> Path:
                        ("Augmented samples", "dataset/contact_sheet.png"), ("Rendering grid", "generation/grid.png")):
         if (root / pic).exists():
             lines += [f"## {title}", "", f"![{title}]({_rel(root / pic, out.parent)})", ""]
+    videos = sorted((root / "report" / "videos").glob("*.mp4"))
+    if videos:
+        lines += ["## Rollout videos", ""] + [f"- [{v.name}]({_rel(v, out.parent)})" for v in videos] + [""]
     if cfg.exists():
         lines += ["## Config", "", "```yaml", cfg.read_text().rstrip(), "```", ""]
     with atomic_path(out) as tmp:
@@ -59,16 +90,300 @@ def write_run_report(run_dir: str | os.PathLike) -> Path:
 
 
 def collect_results(runs_dir: str | os.PathLike) -> list[dict]:
-    """Every `eval/results.json` below `runs_dir`."""
-    return [json.loads(p.read_text()) for p in sorted(Path(runs_dir).rglob("eval/results.json"))]
+    """Every readable, valid `eval/results.json` below `runs_dir` (see `scan_runs` for the rest)."""
+    return [r["results"] for r in scan_runs(runs_dir)[0]]
 
 
-def write_table_report(runs_dir: str | os.PathLike) -> Path:
-    """Writes `<runs_dir>/report.md` with one row per run (Tables I/II are grouped views of it)."""
+def _validate(res) -> str | None:
+    """Why `res` cannot enter the tables, or None."""
+    if not isinstance(res, dict):
+        return f"results.json holds a {type(res).__name__}, not an object"
+    for k in ("task", "method"):
+        if not isinstance(res.get(k), str):
+            return f"results.json has no string field '{k}'"
+    if not any(res.get(w) for w in SETS):
+        return "results.json has neither 'narrow' nor 'omni'"
+    for w in SETS:
+        s = res.get(w)
+        if s is None:
+            continue
+        if not isinstance(s, dict):
+            return f"'{w}' is not an object"
+        n, k = s.get("n"), s.get("successes")
+        if not (isinstance(n, int) and isinstance(k, int)) or isinstance(n, bool) or isinstance(k, bool):
+            return f"'{w}' needs integer 'n' and 'successes', got n={n!r}, successes={k!r}"
+        if not 0 <= k <= n:
+            return f"'{w}' has successes={k} outside [0, n={n}]"
+    return None
+
+
+def _hidden(p: Path, root: Path) -> bool:
+    return any(part.startswith(".") for part in p.relative_to(root).parts)
+
+
+def scan_runs(runs_dir: str | os.PathLike) -> tuple[list[dict], list[tuple[str, str]]]:
+    """Finds the run directories below `runs_dir` and reads what the report needs.
+
+    A run directory is one holding `eval/results.json` or `config.yaml` (hidden folders such as
+    hydra's `.hydra/` are ignored). Runs whose results are missing, unreadable or invalid are
+    skipped, with the reason.
+
+    Returns:
+      (runs, skipped): runs are dicts {path, name, results, metrics (generation/metrics.json or
+      None)}; skipped are (relative path, reason).
+    """
     root = Path(runs_dir)
-    results = collect_results(root)
+    cands = {p.parent.parent for p in root.rglob("eval/results.json") if not _hidden(p, root)}
+    cands |= {p.parent for p in root.rglob("config.yaml") if not _hidden(p, root)}
+    runs, skipped = [], []
+    for d in sorted(cands):
+        rel = _rel(d, root)
+        rp = d / "eval" / "results.json"
+        if not rp.exists():
+            skipped.append((rel, "no eval/results.json (unfinished run?)"))
+            continue
+        try:
+            res = json.loads(rp.read_text())
+        except (OSError, UnicodeDecodeError, ValueError) as e:
+            skipped.append((rel, f"eval/results.json unreadable: {type(e).__name__}: {e}"))
+            continue
+        why = _validate(res)
+        if why:
+            skipped.append((rel, why))
+            continue
+        metrics = None
+        mp = d / "generation" / "metrics.json"
+        if mp.exists():
+            try:
+                metrics = json.loads(mp.read_text())
+            except (OSError, UnicodeDecodeError, ValueError):
+                metrics = None  # the tables do not need it; the scatter just loses the point
+        runs.append({"path": d, "name": rel, "results": res, "metrics": metrics if isinstance(metrics, dict) else None})
+    return runs, skipped
+
+
+def _demo_seconds(run: Path) -> float | None:
+    """Robot time of the demonstration: frames / fps, from `demo/demo.zarr`."""
+    p = run / "demo" / "demo.zarr"
+    if not p.exists():
+        return None
+    try:
+        import zarr
+
+        g = zarr.open_group(str(p), mode="r")
+        frames = int(np.asarray(g["meta"]["episode_ends"][...])[-1])
+        return frames / float(g.attrs.get("fps", 20.0))
+    except Exception:  # a broken store only costs this cell
+        return None
+
+
+def _scan_views(run: Path) -> int | None:
+    """Views of the UB's full scan: `generation/views.npz`, else the config's scan size."""
+    p = run / "generation" / "views.npz"
+    try:
+        if p.exists():
+            with np.load(p, allow_pickle=False) as z:
+                return int(z["poses"].shape[0])
+        from omegaconf import OmegaConf
+
+        scan = OmegaConf.load(run / "config.yaml").generator.scan
+        return int(scan.n_rings) * int(scan.per_ring)
+    except Exception:
+        return None
+
+
+def collection_seconds(run: dict) -> float | None:
+    """Data collection time of a run (Table I's last row), seconds of robot time.
+
+    The demonstration's duration (frames / fps) for every method; the Upper Bound adds its full
+    scan at `SCAN_VIEWS_PER_S` views per second (the paper's 90 s vs 10 s).
+    """
+    d = _demo_seconds(run["path"])
+    if d is None:
+        return None
+    if run["results"]["method"] == "ub":
+        v = _scan_views(run["path"])
+        if v is None:
+            return None
+        d += v / SCAN_VIEWS_PER_S
+    return d
+
+
+def _demo_stage_seconds(run: dict) -> float | None:
+    st = ((run["results"].get("timings") or {}).get("stages") or {}).get("demo")
+    if isinstance(st, (int, float)):
+        return float(st)
+    tp = run["path"] / "timings.json"
+    try:
+        v = json.loads(tp.read_text()).get("demo") if tp.exists() else None
+    except (OSError, ValueError):
+        v = None
+    return float(v) if isinstance(v, (int, float)) else None
+
+
+def _mean_by_column(runs: list[dict], fn) -> dict:
+    vals: dict = {}
+    for r in runs:
+        c = table1_column(r["results"])
+        v = fn(r)
+        if c is not None and v is not None:
+            vals.setdefault(c, []).append(v)
+    return {c: float(np.mean(v)) for c, v in vals.items()}
+
+
+def _rendering_grid(task: str, runs: list[dict], path: Path) -> Path | None:
+    """Fig. 5 for one task: GT | scan (UB) | hull | partial | pcd (those present) at 5 viewpoints.
+
+    Each generator row shows, per viewpoint, the stored generated view (generation/views.npz)
+    nearest in direction; the GT row renders the true object there.
+    """
+    from opgen_jax.demo import load_demo, segment_object
+    from opgen_jax.generation import load_views
+    from opgen_jax.generation.protocol import nearest_views
+    from opgen_jax.generation.spiral import cameras_on_sphere, mean_azimuth_deg
+    from opgen_jax.report.figures import rendering_grid
+
+    by_gen: dict = {}
+    for r in runs:
+        g = r["results"].get("generator")
+        if g and g not in by_gen and (r["path"] / "generation" / "views.npz").exists():
+            by_gen[g] = r
+    gens = [g for g in GRID_GENERATORS if g in by_gen] + sorted(g for g in by_gen if g not in GRID_GENERATORS)
+    if not gens:
+        return None
+    ref = by_gen[gens[0]]["path"]
+    demo = load_demo(ref / "demo" / "demo.zarr")
+    c = np.asarray(demo.object_center, np.float64)
+    cam = np.asarray(demo.cam_poses, np.float64)[: max(1, int(demo.bottleneck_index))]
+    rel = cam[:, 4:7] - c
+    radius = float(np.median(np.linalg.norm(rel, axis=1)))
+    elev = float(np.median(np.arcsin(np.clip(rel[:, 2] / np.linalg.norm(rel, axis=1), -1, 1))))
+    az0 = np.deg2rad(mean_azimuth_deg(cam, c))
+    az = az0 + np.deg2rad(np.asarray(GRID_AZIMUTHS_DEG))
+    targets = cameras_on_sphere(c, radius, az, np.full_like(az, elev), demo.intrinsics)
+    rows = {}
+    try:
+        from omegaconf import OmegaConf
+
+        from opgen_jax.world.render import build_scene, render
+        from opgen_jax.world.tasks import get_task
+
+        cfg = OmegaConf.to_container(OmegaConf.load(ref / "config.yaml"), resolve=True)
+        t = cfg["task"]
+        mesh = get_task(t["name"], mesh_path=t.get("mesh"), scale=t.get("scale"), seed=int(cfg.get("seed", 0))).mesh
+        out = render(build_scene(mesh, device="cpu" if cfg.get("device") == "cpu" else None), targets)
+        rows["GT"] = segment_object(np.asarray(out.rgb), np.asarray(out.mask))
+    except Exception:  # no GT row is better than no grid (e.g. a custom mesh that moved)
+        pass
+    for g in gens:
+        rows[GRID_GENERATORS.get(g, g)] = np.asarray(nearest_views(load_views(by_gen[g]["path"] / "generation" / "views.npz"),
+                                                                   targets, c).images, np.uint8)
+    shapes = {v.shape for v in rows.values()}
+    if len(shapes) != 1:
+        return None
+    labels = [f"az {a:+.0f}" for a in GRID_AZIMUTHS_DEG]
+    rendering_grid(rows, column_labels=labels, title=f"{task}: renders at novel views (0 = demo side)", path=path)
+    return path
+
+
+def write_table_report(
+    runs_dir: str | os.PathLike,
+    *,
+    figures: bool = True,
+    videos: int = 3,
+    rollouts_per_video: int = 2,
+    video_sets: tuple[str, ...] = ("omni",),
+) -> Path:
+    """Writes `<runs_dir>/report.md`: the paper's Table I and II, Fig. 6 and Fig. 5, rollout videos.
+
+    Args:
+      runs_dir: a folder of run directories (a sweep's output; nested folders are searched).
+      figures: draw the SSIM-vs-success scatter and the rendering grids (PNG, `<runs_dir>/report/`).
+      videos: at most this many runs (OP-Gen first, then UB, then the others) get rollout videos,
+        re-run in the GT simulator from their policy; 0 for none.
+      rollouts_per_video: rollouts (one MP4 each) per chosen run and start set.
+      video_sets: start sets of the videos.
+
+    Returns:
+      The path of report.md. Runs with missing or invalid results are listed as skipped; a
+      figure or a video that cannot be made is noted, never fatal.
+    """
+    root = Path(runs_dir)
+    runs, skipped = scan_runs(root)
+    results = [r["results"] for r in runs]
     out = root / "report.md"
-    lines = [f"# Results: {root}", "", f"{len(results)} runs.", "", results_table(results), ""]
+    assets = root / "report"
+    lines = [f"# Results: {root.name}", "", f"{len(runs)} runs read, {len(skipped)} skipped.", ""]
+    coll = _mean_by_column(runs, collection_seconds)
+    stage = _mean_by_column(runs, _demo_stage_seconds)
+    lines += ["## Table I: success from Narrow and Omni starts", "",
+              "Success % of closed-loop rollouts in the visual simulator (the EEF within 1 cm of the "
+              "bottleneck when the policy commands the skill), `sr [95% Wilson interval] successes/n`. "
+              "Each cell pools the runs (seeds) of a task and method: successes and n are summed and "
+              "the interval is recomputed from the sums. **Average** pools all tasks of a column "
+              "(the mean over tasks when every task has the same n); † marks a column missing some tasks. "
+              "OP-Gen runs with a generator other than the default `hull` get their own column; ATG "
+              "ablation variants are in Table II only. – : no runs.", "",
+              table1(results, coll, stage), "",
+              "*Data collection time*: robot time of the one demonstration (frames / fps), averaged over "
+              "the column's runs; for UB plus the full scan, estimated at "
+              f"{SCAN_VIEWS_PER_S} views/s (the paper's 90 s for UB against 10 s for a demonstration, i.e. "
+              "~80 s for ~600 views). *Demo stage, compute*: wall-clock seconds of the scripted demo stage.", "",
+              "### Narrow and Omni together (the paper's Total Average)", "", total_table(results), ""]
+    lines += ["## Table II: anchored trajectory generation variants (method op_gen)", "",
+              "Simulated to-go distance: EEF to bottleneck where the rollout stopped, per run the mean "
+              "over its Narrow and Omni rollouts; mean ± sample std over runs (tasks × seeds). Success: "
+              "all rollouts of the variant pooled, Wilson interval from the summed counts.", "",
+              table2(results), ""]
+    notes = []
+    if figures:
+        from opgen_jax.report.scatter import plot_ssim_vs_success, ssim_success_points
+
+        try:
+            pts = ssim_success_points(runs)
+            p = plot_ssim_vs_success(pts, assets / "ssim_vs_success.png")
+            lines += ["## Fig. 6: SSIM vs success", "",
+                      f"{len(pts)} runs with generation metrics. x: object-masked SSIM of the generated object "
+                      "rendered along the GT scan (circles: all views; triangles: the side opposite the demo).", "",
+                      f"![SSIM vs success]({_rel(p, root)})", ""]
+        except Exception as e:  # a figure never sinks the tables
+            notes.append(f"SSIM scatter not drawn: {type(e).__name__}: {e}")
+        grids = []
+        for task in sorted({r["results"]["task"] for r in runs}):
+            try:
+                g = _rendering_grid(task, [r for r in runs if r["results"]["task"] == task],
+                                    assets / f"rendering_grid_{task}.png")
+                if g is not None:
+                    grids.append((task, g))
+            except Exception as e:
+                notes.append(f"rendering grid of {task} not drawn: {type(e).__name__}: {e}")
+        if grids:
+            lines += ["## Fig. 5: renders at novel views", "",
+                      "Rows: GT (the true object), then each generator's stored view nearest in direction to "
+                      "the viewpoint (generators tied to their own views, e.g. partial, repeat demo frames).", ""]
+            lines += [f"![{t}]({_rel(g, root)})\n" for t, g in grids]
+    if videos > 0:
+        from opgen_jax.report.video import rollout_videos
+
+        prio = {m: i for i, m in enumerate(("op_gen", "ub") + tuple(m for m in METHOD_ORDER if m not in ("op_gen", "ub")))}
+        cands = sorted((r for r in runs if (r["path"] / "policy").exists()),
+                       key=lambda r: (prio.get(r["results"]["method"], 99), r["name"]))
+        made = []
+        for r in cands[:videos]:
+            try:
+                made += [(r["name"], v) for v in rollout_videos(r["path"], assets / "videos", n_rollouts=rollouts_per_video,
+                                                                 which=video_sets)]
+            except Exception as e:
+                notes.append(f"videos of {r['name']} not made: {type(e).__name__}: {e}")
+        if made:
+            lines += ["## Rollout videos", "", "Re-run in the GT simulator from the run's policy; frames "
+                      "labelled with the step and the to-go distance.", ""]
+            lines += [f"- {n}: [{v.name}]({_rel(v, root)})" for n, v in made] + [""]
+    if skipped:
+        lines += ["## Skipped runs", "", markdown_table(("run", "reason"), skipped, align="ll"), ""]
+    if notes:
+        lines += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
+    lines += ["## All runs", "", results_table(results), ""]
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(lines))
     return out
