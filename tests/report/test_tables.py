@@ -1,0 +1,151 @@
+"""Tables I and II aggregated from synthetic run folders: pooled counts, Wilson from the sums, '–', skipped runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import binomtest
+
+from opgen_jax.report.report import SCAN_VIEWS_PER_S, scan_runs, write_table_report
+from tests.report._runs import make_run, parse_cell, parse_table
+
+
+def wilson_pct(k: int, n: int) -> tuple[float, float]:
+    """Independent oracle: scipy's Wilson interval, in percent."""
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    return 100 * ci.low, 100 * ci.high
+
+
+@pytest.fixture
+def sweep(tmp_path):
+    root = tmp_path / "runs"
+    # op_gen on mug, two seeds: pooled narrow 3+5 of 10+10, omni 2 of 10 + 0 of 5
+    make_run(root, "mug-op_gen-0", task="mug", method="op_gen", generator="hull", seed=0, narrow=(3, 10, 0.02),
+             omni=(2, 10, 0.04), metrics={"ssim_object": 0.9, "ssim_object_opposite": 0.8}, demo_frames=100,
+             demo_stage_s=3.0)
+    make_run(root, "mug-op_gen-1", task="mug", method="op_gen", generator="hull", seed=1, narrow=(5, 10, 0.01),
+             omni=(0, 5, 0.10), metrics={"ssim_object": 0.85}, demo_frames=140, demo_stage_s=5.0)
+    # no_aug on drill only (so mug/no_aug is missing), Omni missing
+    make_run(root, "drill-no_aug", task="drill", method="no_aug", narrow=(0, 10, 0.3))
+    # UB on mug with a 600-view scan
+    make_run(root, "mug-ub", task="mug", method="ub", generator="scan", narrow=(9, 10), omni=(8, 10),
+             demo_frames=100, scan_views=600, metrics={"ssim": 0.97, "ssim_opposite": 0.95})
+    # op_gen with the oracle generator: its own column
+    make_run(root, "mug-op_gen-oracle", task="mug", method="op_gen", generator="oracle", narrow=(7, 10), omni=(6, 10))
+    # Table II: a linear variant on two tasks and an op_gen op run on drill
+    make_run(root, "mug-linear", task="mug", method="op_gen", generator="hull", variant="linear",
+             narrow=(10, 10, 0.005), omni=(9, 10, 0.007))
+    make_run(root, "drill-linear", task="drill", method="op_gen", generator="hull", variant="linear",
+             narrow=(4, 10, 0.02), omni=(3, 20, 0.08))
+    make_run(root, "drill-op_gen", task="drill", method="op_gen", generator="hull", narrow=(6, 10, 0.03),
+             omni=(6, 10, 0.03))
+    # broken ones
+    bad = make_run(root, "corrupt", task="mug", method="spartn", narrow=(1, 10))
+    (bad / "eval" / "results.json").write_text('{"task": "mug", "meth')
+    make_run(root, "too-many", task="mug", method="spartn", narrow=(11, 10))
+    (root / "unfinished").mkdir()
+    (root / "unfinished" / "config.yaml").write_text("task:\n  name: mug\n")
+    # hydra's own config files are not runs
+    (root / ".hydra").mkdir()
+    (root / ".hydra" / "config.yaml").write_text("x: 1\n")
+    return root
+
+
+def test_table1_pools_seeds_and_recomputes_wilson(sweep):
+    md = write_table_report(sweep, videos=0).read_text()
+    header, rows = parse_table(md, "## Table I")
+    col = {h: i for i, h in enumerate(header[1:])}
+    # the paper's method order, Narrow block then Omni block, the oracle column after OP-Gen
+    assert header[1:] == [f"{w}: {m}" for w in ("Narrow", "Omni")
+                          for m in ("No Aug", "OP-Gen (ours)", "OP-Gen [oracle]", "UB")]
+    assert list(rows)[:2] == ["drill", "mug"]  # the paper's task order
+
+    sr, lo, hi, k, n = parse_cell(rows["mug"][col["Narrow: OP-Gen (ours)"]])
+    assert (k, n) == (8, 20) and sr == 40.0
+    olo, ohi = wilson_pct(8, 20)
+    assert lo == pytest.approx(olo, abs=0.06) and hi == pytest.approx(ohi, abs=0.06)
+    # pooling the counts is not averaging the per-seed intervals
+    assert lo != pytest.approx((wilson_pct(3, 10)[0] + wilson_pct(5, 10)[0]) / 2, abs=0.5)
+
+    sr, lo, hi, k, n = parse_cell(rows["mug"][col["Omni: OP-Gen (ours)"]])
+    assert (k, n) == (2, 15) and sr == pytest.approx(100 * 2 / 15, abs=0.05)
+    assert (lo, hi) == pytest.approx(wilson_pct(2, 15), abs=0.06)
+
+    # drill's op_gen run is variant op: in Table I too; the linear ablation runs are not
+    assert parse_cell(rows["drill"][col["Narrow: OP-Gen (ours)"]])[3:] == (6, 10)
+    # Average pools both tasks
+    assert parse_cell(rows["**Average**"][col["Narrow: OP-Gen (ours)"]])[3:] == (14, 30)
+    assert parse_cell(rows["**Average**"][col["Omni: OP-Gen (ours)"]])[3:] == (8, 25)
+    assert not rows["**Average**"][col["Narrow: OP-Gen (ours)"]].endswith("†")
+    # missing: no_aug on mug, no_aug's Omni everywhere, UB on drill (its Average marked †)
+    assert rows["mug"][col["Narrow: No Aug"]] == "–"
+    assert rows["drill"][col["Omni: No Aug"]] == "–"
+    assert rows["**Average**"][col["Omni: No Aug"]] == "–"
+    assert rows["drill"][col["Narrow: UB"]] == "–"
+    assert rows["**Average**"][col["Narrow: UB"]].endswith("†")
+    assert parse_cell(rows["drill"][col["Narrow: No Aug"]])[:3] == (0.0, 0.0, pytest.approx(wilson_pct(0, 10)[1], abs=0.06))
+    assert parse_cell(rows["mug"][col["Narrow: OP-Gen [oracle]"]])[3:] == (7, 10)
+
+
+def test_table1_collection_time(sweep):
+    md = write_table_report(sweep, videos=0).read_text()
+    header, rows = parse_table(md, "## Table I")
+    col = {h: i for i, h in enumerate(header[1:])}
+    t = rows["data collection time (s)"]
+    # op_gen: mean of 100/20 and 140/20 s of robot time; UB: 5 s + the 600-view scan
+    assert float(t[col["Narrow: OP-Gen (ours)"]]) == pytest.approx((5.0 + 7.0) / 2)
+    assert float(t[col["Omni: UB"]]) == pytest.approx(5.0 + 600 / SCAN_VIEWS_PER_S, abs=0.05)
+    assert t[col["Narrow: No Aug"]] == "–"  # no demo store in that run
+    assert float(rows["demo stage, compute (s)"][col["Narrow: OP-Gen (ours)"]]) == pytest.approx(4.0)
+
+
+def test_total_table(sweep):
+    md = write_table_report(sweep, videos=0).read_text()
+    _, rows = parse_table(md, "### Narrow and Omni together")
+    assert parse_cell(rows["OP-Gen (ours)"][0])[3:] == (8 + 2 + 6 + 6, 20 + 15 + 10 + 10)
+    assert rows["OP-Gen (ours)"][1:] == ["3", "2"]
+
+
+def test_table2_variants(sweep):
+    md = write_table_report(sweep, videos=0).read_text()
+    header, rows = parse_table(md, "## Table II")
+    assert list(rows) == ["OP-Gen (ours)", "w/o VRF", "MP only", "MP + VRF", "Linear"]
+    # per run: the rollout-weighted mean distance; then mean ± sample std over runs (cm)
+    d_mug = (10 * 0.005 + 10 * 0.007) / 20
+    d_drill = (10 * 0.02 + 20 * 0.08) / 30
+    d = np.array([d_mug, d_drill]) * 100
+    assert rows["Linear"][0] == f"{d.mean():.2f} ± {d.std(ddof=1):.2f}"
+    sr, lo, hi, k, n = parse_cell(rows["Linear"][1])
+    assert (k, n) == (10 + 9 + 4 + 3, 50)
+    assert (lo, hi) == pytest.approx(wilson_pct(26, 50), abs=0.06)
+    assert parse_cell(rows["Linear"][2])[3:] == (14, 20) and parse_cell(rows["Linear"][3])[3:] == (12, 30)
+    # op: every op_gen run of variant op, whatever its generator (three hull runs and the oracle one)
+    op = [(3, 10, 2, 10, 0.02, 0.04), (5, 10, 0, 5, 0.01, 0.10), (6, 10, 6, 10, 0.03, 0.03), (7, 10, 6, 10, 0.05, 0.05)]
+    k = sum(a + c for a, _, c, *_ in op)
+    n = sum(b + dd for _, b, _, dd, *_ in op)
+    assert parse_cell(rows["OP-Gen (ours)"][1])[3:] == (k, n)
+    dist = np.array([(b * x + dd * y) / (b + dd) for _, b, _, dd, x, y in op]) * 100
+    assert rows["OP-Gen (ours)"][0] == f"{dist.mean():.2f} ± {dist.std(ddof=1):.2f}"
+    assert rows["w/o VRF"][:4] == ["–"] * 4 and rows["w/o VRF"][4:] == ["0", "0"]
+
+
+def test_skipped_runs_listed_not_fatal(sweep):
+    runs, skipped = scan_runs(sweep)
+    reasons = dict(skipped)
+    assert set(reasons) == {"corrupt", "too-many", "unfinished"}
+    assert "unreadable" in reasons["corrupt"]
+    assert "successes=11" in reasons["too-many"]
+    assert "no eval/results.json" in reasons["unfinished"]
+    assert len(runs) == 8
+    md = write_table_report(sweep, videos=0).read_text()
+    _, rows = parse_table(md, "## Skipped runs")
+    assert set(rows) == {"corrupt", "too-many", "unfinished"}
+    header, _ = parse_table(md, "## Table I")
+    assert not any("SPARTN" in h for h in header)  # both SPARTN runs were skipped
+
+
+def test_empty_folder(tmp_path):
+    md = write_table_report(tmp_path, videos=0).read_text()
+    assert "0 runs read, 0 skipped." in md
+    _, rows = parse_table(md, "## Table II")
+    assert all(r[:4] == ["–"] * 4 for r in rows.values())
