@@ -23,7 +23,7 @@ __all__ = [
 ]
 
 METRICS_RENDERERS = ("auto", "nerf", "direct", "none")
-SYMMETRIES = ("mirror_view", "mirror_side", "none")
+SYMMETRIES = ("revolve", "mirror_view", "mirror_side", "none")
 
 
 @dataclasses.dataclass
@@ -97,7 +97,7 @@ class HullConfig:
     mask_margin_px: float = -0.4
     use_depth: bool = True
     depth_margin: float = 0.01
-    symmetry: str = "mirror_view"
+    symmetry: str = "revolve"
     smooth_sigma: float = 0.8
     color_erode_px: int = 1
     visibility_tol: float = 2.0
@@ -105,6 +105,12 @@ class HullConfig:
     keep_observed: bool = True
     keep_observed_dilate: int = 1
     min_shade: float = 0.3
+    revolve_min_fraction: float = 1.0
+    axis_search_m: float = 0.04
+    fill_rings: bool = True
+    fill_ring_voxels: float = 1.0
+    fill_neighbors: int = 32
+    fill_radius_m: float = 0.02
 
 
 @dataclasses.dataclass

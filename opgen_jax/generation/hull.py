@@ -164,6 +164,36 @@ def _mirror(occ: np.ndarray, origin: np.ndarray, voxel: float, center: np.ndarra
     return out.reshape(occ.shape)
 
 
+def _revolve(occ: np.ndarray, origin: np.ndarray, voxel: float, axis_xy: np.ndarray, min_fraction: float) -> np.ndarray:
+    """Occupancy of the solid of revolution about the vertical axis through `axis_xy` that keeps, in
+    each horizontal layer, the rings (one voxel wide) of which at least `min_fraction` is occupied.
+
+    A voxel carve of a rotationally symmetric object is tight where the object was seen and too fat
+    where it was not; a ring is occupied only if the object fills it all round, so the tight,
+    seen side bounds the unseen one.
+    """
+    R = occ.shape[0]
+    c = origin[0] + np.arange(R) * voxel - axis_xy[0], origin[1] + np.arange(R) * voxel - axis_xy[1]
+    rb = np.floor(np.hypot(c[0][:, None], c[1][None, :]) / voxel).astype(np.int64).ravel()  # (R*R,)
+    counts = np.bincount(rb)
+    flat = occ.reshape(R * R, R).astype(np.float64)
+    filled = np.stack([np.bincount(rb, weights=flat[:, k], minlength=len(counts)) for k in range(R)], axis=1)
+    frac = filled / np.maximum(counts, 1)[:, None]  # (rings, R)
+    return (frac[rb] >= min_fraction - 1e-9).reshape(R, R, R)
+
+
+def fit_axis(occ: np.ndarray, origin: np.ndarray, voxel: float, center: np.ndarray, cfg: HullConfig) -> np.ndarray:
+    """`(2,)` world xy of the vertical axis, near `center`, whose solid of revolution keeps the most
+    volume of the carve (coarse-to-fine search over whole and then half voxels)."""
+    best = np.asarray(center[:2], np.float64)
+    reach = int(np.ceil(cfg.axis_search_m / voxel))
+    for step, k in ((voxel * max(1, reach // 4), 4), (voxel, max(1, reach // 4)), (0.5 * voxel, 1)):
+        cands = [best + step * np.array([i, j]) for i in range(-k, k + 1) for j in range(-k, k + 1)]
+        vols = [_revolve(occ, origin, voxel, a, cfg.revolve_min_fraction).sum() for a in cands]
+        best = cands[int(np.argmax(vols))]
+    return best
+
+
 def _observed(views: Views, origin: np.ndarray, voxel: float, R: int, dilate: int) -> np.ndarray:
     """`(R, R, R)` bool: voxels holding a back-projected object pixel with depth, dilated."""
     from opgen_jax.generation.pcd import back_project
@@ -203,7 +233,8 @@ def _mesh_from_occupancy(occ: np.ndarray, origin: np.ndarray, voxel: float, sigm
 
 
 def _vertex_colours(mesh: trimesh.Trimesh, views: Views, hull_depth: np.ndarray, cfg: HullConfig,
-                    voxel: float, center: np.ndarray, n: np.ndarray, shade: np.ndarray | None = None) -> np.ndarray:
+                    voxel: float, center: np.ndarray, n: np.ndarray, shade: np.ndarray | None = None,
+                    axis: np.ndarray | None = None) -> np.ndarray:
     """`(V, 3)` uint8 vertex colours back-projected from the views where each vertex is visible."""
     v = np.asarray(mesh.vertices)
     normals = np.asarray(mesh.vertex_normals)
@@ -236,12 +267,45 @@ def _vertex_colours(mesh: trimesh.Trimesh, views: Views, hull_depth: np.ndarray,
     colours = np.full((len(v), 3), 153.0)
     colours[seen] = acc[seen] / wsum[seen, None]
     if seen.any() and not seen.all():
-        q = v[~seen]
-        if np.any(n):
-            q = q - 2.0 * ((q - center) @ n)[:, None] * n
-        _, j = cKDTree(v[seen]).query(q)
-        colours[~seen] = colours[seen][j]
+        colours[~seen] = _fill_unseen(v, seen, colours, cfg, voxel, center, n, axis)
     return np.clip(np.rint(colours), 0, 255).astype(np.uint8)
+
+
+def _fill_unseen(v: np.ndarray, seen: np.ndarray, colours: np.ndarray, cfg: HullConfig, voxel: float,
+                 center: np.ndarray, n: np.ndarray, axis: np.ndarray | None) -> np.ndarray:
+    """Colours of the vertices no input saw: the mean seen colour of the same ring (height, radius)
+    about the symmetry axis, else of the seen vertices near the mirror image, else the nearest.
+
+    Nothing says what the unseen side looks like; the mean over where its symmetric counterpart
+    might be is the least-squares guess, and a smooth guess costs SSIM far less than a sharp
+    pattern (a logo) copied to the wrong place.
+    """
+    q = v[~seen]
+    out = np.full((len(q), 3), np.nan)
+    if axis is not None and cfg.fill_rings:
+        step = cfg.fill_ring_voxels * voxel
+        def ring(p):
+            r = np.hypot(p[:, 0] - axis[0], p[:, 1] - axis[1])
+            return np.floor(p[:, 2] / step).astype(np.int64) * 100003 + np.floor(r / step).astype(np.int64)
+        keys, inv = np.unique(ring(v[seen]), return_inverse=True)
+        sums = np.stack([np.bincount(inv, weights=colours[seen][:, c]) for c in range(3)], axis=1)
+        means = sums / np.bincount(inv)[:, None]
+        kq = ring(q)
+        j = np.clip(np.searchsorted(keys, kq), 0, len(keys) - 1)
+        hit = keys[j] == kq
+        out[hit] = means[j[hit]]
+    rest = np.isnan(out[:, 0])
+    if rest.any():
+        qm = q[rest]
+        if np.any(n):
+            qm = qm - 2.0 * ((qm - center) @ n)[:, None] * n
+        tree = cKDTree(v[seen])
+        k = int(min(cfg.fill_neighbors, seen.sum()))
+        d, j = tree.query(qm, k=max(k, 1))
+        d, j = d.reshape(len(qm), -1), j.reshape(len(qm), -1)
+        w = d <= np.maximum(cfg.fill_radius_m, d[:, :1])  # the ball, or at least the nearest
+        out[rest] = np.einsum("pk,pkc->pc", w.astype(np.float64), colours[seen][j]) / w.sum(1, keepdims=True)
+    return out
 
 
 def _inputs_digest(views: Views, center, cfg: HullConfig) -> str:
@@ -285,8 +349,16 @@ def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = Non
             "generator 'hull': space carving left no voxel; check the input masks and that the object lies "
             f"within generation.hull.half_size={cfg.half_size} m of the centre {np.round(center, 3).tolist()}"
         )
-    n = mirror_normal(views, center, cfg.symmetry)
-    occ = carved & _mirror(carved, origin, voxel, center, n) if np.any(n) else carved
+    sym = cfg.symmetry
+    n = mirror_normal(views, center, "mirror_view" if sym == "revolve" else sym)
+    occ, axis = carved, None
+    if sym in ("mirror_view", "mirror_side"):
+        occ = carved & _mirror(carved, origin, voxel, center, n)
+    elif sym == "revolve":
+        axis = fit_axis(carved, origin, voxel, center, cfg)
+        revolved = carved & _revolve(carved, origin, voxel, axis, cfg.revolve_min_fraction)
+        occ = revolved
+        n = mirror_normal(views, np.array([axis[0], axis[1], center[2]]), "mirror_view")  # colour fill
     if np.any(n) and cfg.keep_observed and views.depth is not None:
         # what the depth saw is there, symmetric or not (a mug's handle on one side)
         occ |= carved & _observed(views, origin, voxel, R=carved.shape[0], dilate=cfg.keep_observed_dilate)
@@ -301,7 +373,7 @@ def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = Non
     if cfg.relight:
         # the scene's shading of the hull (white albedo) at the inputs, self-shadows included
         shade = render(scene, views.cameras, background=(0.0, 0.0, 0.0)).rgb[..., 0].astype(np.float64) / 255.0
-    colours = _vertex_colours(mesh, views, hull_depth, cfg, voxel, center, n, shade)
+    colours = _vertex_colours(mesh, views, hull_depth, cfg, voxel, center, n, shade, axis)
     mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.concatenate(
         [colours, np.full((len(colours), 1), 255, np.uint8)], axis=1))
     model = HullModel(occupancy=occ, carved=carved, origin=origin, voxel=voxel, center=center, normal=n, mesh=mesh,
