@@ -81,15 +81,32 @@ class HullConfig:
         lying on the carve's boundary voxels rather than strictly inside them.
       use_depth: also carve free space in front of the observed depth (RGB-D inputs).
       depth_margin: voxels are free only if they lie this far (m) in front of the observed surface.
-      symmetry: "mirror_view" intersects the carve with its mirror image through the vertical
-        plane through the object centre facing the mean input view direction (the well-observed
-        front bounds the unseen back); "mirror_side" mirrors through the vertical plane that
-        contains the mean view direction (left-right); "none" keeps the raw carve.
+      symmetry: "revolve" keeps the solid of revolution about a fitted vertical axis made of the
+        rings (one voxel wide) filled all round (the seen side bounds the unseen one);
+        "mirror_view" intersects the carve with its mirror image through the vertical plane
+        through the object centre facing the mean input view direction (the well-observed front
+        bounds the unseen back); "mirror_side" mirrors through the vertical plane that contains the
+        mean view direction (left-right); "none" keeps the raw carve.
       smooth_sigma: Gaussian smoothing (voxels) of the occupancy before marching cubes.
       color_erode_px: masks are eroded by this many pixels when sampling colours, so the table
         never bleeds into the object's colour at silhouette edges.
       visibility_tol: a vertex is visible in a view if its depth is within this many voxel sizes
         of the z-buffer of the hull itself.
+      relight: de-shade the input colours by the hull's own shading (albedo) and render under the
+        scene's light, as the GT renders; False bakes the inputs' shading and renders unlit.
+      min_shade: floor of the hull's shading when de-shading (bounds the albedo of dark pixels).
+      keep_observed: after symmetry completion, put back the carved voxels that hold observed
+        depth points (asymmetric parts the inputs saw, e.g. a handle).
+      keep_observed_dilate: ... dilated by this many voxels.
+      revolve_min_fraction: a ring about the axis is kept if at least this fraction of it is
+        carved (1 = the intersection over all azimuths).
+      axis_search_m: the fitted axis lies within this distance (m) of the centre, per axis.
+      fill_rings: unseen vertices take the mean seen colour of their (height, radius) ring about
+        the axis ("revolve"); else, and where the ring has no seen vertex, the mean over
+        `fill_neighbors` seen vertices within `fill_radius_m` of their mirror image.
+      fill_ring_voxels: ring height and width, in voxels.
+      fill_neighbors: at most this many seen vertices are averaged (the nearest always is).
+      fill_radius_m: radius (m) of that average.
     """
 
     resolution: int = 64

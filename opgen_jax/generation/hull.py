@@ -5,20 +5,26 @@
    RGB-D inputs, not in front of the observed surface (free space). Voxels below the table (z < 0)
    or never in frame are empty.
 2. Symmetry completion. Five frames from one side leave the back unconstrained: the carve extends
-   behind the object along the viewing rays, while the front is pinned by the depth. Most
-   manipulated objects (mugs, pots, drills, bins) are close to mirror-symmetric about a vertical
-   plane through their centre, so the carve is intersected with its own mirror image through the
-   vertical plane through the object centre whose normal is the mean horizontal viewing direction
-   ("mirror_view"): the back is bounded by the mirrored front. The intersection can only remove
-   voxels, so for an object that is symmetric about that plane no true surface is lost. (A
-   symmetric extrusion would need the symmetry axis; the mirror needs only the centre and the
-   view direction, which the demo gives.) "mirror_side" mirrors left-right instead.
+   behind the object along the viewing rays, while the seen side is pinned by masks and depth.
+   "revolve" (default) keeps the solid of revolution about a vertical axis (fitted: the axis near
+   the centre whose solid keeps the most of the carve) made of the rings filled all round, so the
+   tight seen side bounds the unseen one; "mirror_view" intersects the carve with its mirror image
+   through the vertical plane through the centre facing the mean view direction; "mirror_side"
+   mirrors left-right; "none" keeps the raw carve. Then voxels holding observed depth points are
+   put back (`keep_observed`): what the depth saw is there, symmetric or not (a mug's handle).
+   On the six built-in tasks at 64 px, revolve beats the mirror on the opposite side's SSIM and on
+   Chamfer distance for every object, including non-round ones (the kept observed voxels carry their
+   shape); for a long horizontal object (the drill) the unseen core it adds is a disc, not the part.
 3. Marching cubes (scikit-image) on the smoothed occupancy, largest component, then vertex colours
    back-projected from the input views where the vertex is visible (z-buffer of the hull itself,
-   rendered with the GT renderer), weighted by how frontally each view sees it; unseen vertices
-   take the colour of the seen vertex nearest to their mirror image.
-4. Render the coloured mesh at the queries with the GT renderer, unlit: the baked colours already
-   hold the scene's (view-independent, Lambertian) shading.
+   rendered with the GT renderer), weighted by how frontally each view sees it. With `relight`, the
+   input colours are first divided by the hull's own shading at the inputs (the hull rendered white
+   under the scene's light, self-shadows included), giving albedo. Unseen vertices take the mean
+   seen colour of their ring about the axis (revolve), else of the seen vertices near their mirror
+   image: a smooth guess, since a sharp pattern copied to the wrong place costs more SSIM.
+4. Render the coloured mesh at the queries with the GT renderer: relit under the scene's light
+   (albedo; surfaces facing away from the light darken as on the real object), or unlit with the
+   baked, shaded colours when `relight` is off.
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ from opgen_jax.generation.config import HullConfig
 from opgen_jax.generation.protocol import Generator, project, register_generator
 from opgen_jax.geometry import Cameras, Views
 
-__all__ = ["HullModel", "carve", "mirror_normal", "estimate_center", "hull_model", "render_hull", "make_hull"]
+__all__ = ["HullModel", "carve", "mirror_normal", "estimate_center", "fit_axis", "hull_model", "render_hull", "make_hull"]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -52,7 +58,9 @@ class HullModel:
       voxel: voxel edge (m).
       center: `(3,)` object centre used for the bounds and the mirror plane.
       normal: `(3,)` unit normal of the mirror plane (horizontal), or zeros without symmetry.
-      mesh: the vertex-coloured watertight mesh.
+      mesh: the vertex-coloured watertight mesh (albedo when `relit`, else shaded colours).
+      relit: render under the scene's light (True) or unlit (False).
+      axis: `(2,)` world xy of the fitted vertical symmetry axis ("revolve"), else None.
     """
 
     occupancy: np.ndarray
@@ -63,6 +71,7 @@ class HullModel:
     normal: np.ndarray
     mesh: trimesh.Trimesh
     relit: bool = False
+    axis: np.ndarray | None = None
 
     def contains(self, points: np.ndarray, *, raw: bool = False) -> np.ndarray:
         """`(P,)` bool: the voxel containing each world point is occupied (False outside the grid)."""
@@ -356,8 +365,7 @@ def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = Non
         occ = carved & _mirror(carved, origin, voxel, center, n)
     elif sym == "revolve":
         axis = fit_axis(carved, origin, voxel, center, cfg)
-        revolved = carved & _revolve(carved, origin, voxel, axis, cfg.revolve_min_fraction)
-        occ = revolved
+        occ = carved & _revolve(carved, origin, voxel, axis, cfg.revolve_min_fraction)
         n = mirror_normal(views, np.array([axis[0], axis[1], center[2]]), "mirror_view")  # colour fill
     if np.any(n) and cfg.keep_observed and views.depth is not None:
         # what the depth saw is there, symmetric or not (a mug's handle on one side)
@@ -377,7 +385,7 @@ def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = Non
     mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.concatenate(
         [colours, np.full((len(colours), 1), 255, np.uint8)], axis=1))
     model = HullModel(occupancy=occ, carved=carved, origin=origin, voxel=voxel, center=center, normal=n, mesh=mesh,
-                      relit=bool(cfg.relight))
+                      relit=bool(cfg.relight), axis=axis)
     _MODEL_CACHE.clear()  # one entry: a stage asks for the same inputs' model a few times
     _MODEL_CACHE[digest] = model
     return model
@@ -385,7 +393,7 @@ def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = Non
 
 def render_hull(model: HullModel, cameras: Cameras, *, background=(1.0, 1.0, 1.0),
                 device: str | None = None) -> Views:
-    """The coloured hull seen from `cameras` (unlit GT renderer, no table)."""
+    """The coloured hull seen from `cameras` (GT renderer, no table; relit or unlit as the model says)."""
     from opgen_jax.world.render import build_scene, render
 
     scene = build_scene(model.mesh, table=False, device=device)

@@ -58,6 +58,7 @@ def test_generators_report_ssim_opposite_the_demo(results):
     opp = {g: r["metrics"]["ssim_opposite"] for g, (_, r) in results.items()}
     print("test mug 32 px, SSIM opposite the demo:", {k: round(v, 3) for k, v in opp.items()})
     assert all(0 < v <= 1 for v in opp.values()) and opp["oracle"] == pytest.approx(1.0)
+    assert opp["hull"] > opp["partial"] and opp["hull"] > opp["pcd"]  # the acceptance, at 32 px
 
 
 def _mug_opposite(image_size, **cfg_kw):
