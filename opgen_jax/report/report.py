@@ -28,8 +28,8 @@ __all__ = ["write_run_report", "write_table_report", "collect_results", "scan_ru
 # 10 s for a demonstration (Table I), i.e. ~80 s for a ~600-view scan: ~7.5 views per second.
 SCAN_VIEWS_PER_S = 7.5
 # Rows of the rendering grid (paper Fig. 5), by generator, with the method they stand for.
-GRID_GENERATORS = {"scan": "scan (UB)", "hull": "hull (OP-Gen)", "partial": "partial (SPARTN)",
-                   "pcd": "pcd (OP-PCD)"}
+# (Short: rendering_grid's name column is 90 px wide.)
+GRID_GENERATORS = {"scan": "UB", "hull": "OP-Gen", "partial": "SPARTN", "pcd": "OP-PCD"}
 # Viewpoints of the rendering grid: azimuth offsets from the demo's side (0 = the demo's view).
 GRID_AZIMUTHS_DEG = (0.0, 45.0, 90.0, 180.0, 270.0)
 
@@ -232,10 +232,12 @@ def _mean_by_column(runs: list[dict], fn) -> dict:
 
 
 def _rendering_grid(task: str, runs: list[dict], path: Path) -> Path | None:
-    """Fig. 5 for one task: GT | scan (UB) | hull | partial | pcd (those present) at 5 viewpoints.
+    """Fig. 5 for one task: GT | UB (scan) | OP-Gen (hull) | SPARTN (partial) | OP-PCD (pcd), the
+    rows present, at 5 viewpoints on the demo's radius and elevation (`GRID_AZIMUTHS_DEG`).
 
     Each generator row shows, per viewpoint, the stored generated view (generation/views.npz)
-    nearest in direction; the GT row renders the true object there.
+    nearest in direction; the GT row renders the true object there. All rows are segmented by
+    their masks.
     """
     from opgen_jax.demo import load_demo, segment_object
     from opgen_jax.generation import load_views
@@ -276,8 +278,9 @@ def _rendering_grid(task: str, runs: list[dict], path: Path) -> Path | None:
     except Exception:  # no GT row is better than no grid (e.g. a custom mesh that moved)
         pass
     for g in gens:
-        rows[GRID_GENERATORS.get(g, g)] = np.asarray(nearest_views(load_views(by_gen[g]["path"] / "generation" / "views.npz"),
-                                                                   targets, c).images, np.uint8)
+        v = nearest_views(load_views(by_gen[g]["path"] / "generation" / "views.npz"), targets, c)
+        # segmented by each view's own mask, as the GT row: the objects are compared, not backgrounds
+        rows[GRID_GENERATORS.get(g, g)] = segment_object(np.asarray(v.images, np.uint8), np.asarray(v.masks))
     shapes = {v.shape for v in rows.values()}
     if len(shapes) != 1:
         return None
@@ -359,8 +362,11 @@ def write_table_report(
                 notes.append(f"rendering grid of {task} not drawn: {type(e).__name__}: {e}")
         if grids:
             lines += ["## Fig. 5: renders at novel views", "",
-                      "Rows: GT (the true object), then each generator's stored view nearest in direction to "
-                      "the viewpoint (generators tied to their own views, e.g. partial, repeat demo frames).", ""]
+                      "Rows: GT (the true object rendered at the viewpoint), then per method its generator's stored "
+                      "view (generation/views.npz) nearest in direction to the viewpoint, segmented by its mask: "
+                      "UB = scan, OP-Gen = hull, SPARTN = partial (the demo frames "
+                      "themselves, so it repeats them), OP-PCD = pcd; other generators get a row of their own name. "
+                      "Columns: azimuth from the demo's side.", ""]
             lines += [f"![{t}]({_rel(g, root)})\n" for t, g in grids]
     if videos > 0:
         from opgen_jax.report.video import rollout_videos
