@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -79,8 +80,9 @@ def test_rerun_reuses_everything(reference):
     t0 = time.perf_counter()
     out = opgen_run(run)
     again = time.perf_counter() - t0
-    for stage in ("demo", "generate", "atg", "dataset", "policy", "eval"):
+    for stage in ("generate", "atg", "dataset", "policy", "eval"):
         assert f"[{stage}] reusing" in out, stage
+    assert "running" not in out
     assert (run / "eval" / "results.json").read_text() == before
     assert again < 0.5 * first
 
@@ -88,9 +90,9 @@ def test_rerun_reuses_everything(reference):
 def test_changed_option_reruns_only_what_depends_on_it(reference):
     run, _, _ = reference
     out = opgen_run(run, "eval.max_steps=6")
-    for stage in ("demo", "generate", "atg", "dataset", "policy"):
+    for stage in ("generate", "atg", "dataset", "policy"):
         assert f"[{stage}] reusing" in out, stage
-    assert "[eval] running" in out
+    assert "[eval] running" in out and "[policy] running" not in out
     opgen_run(run)  # back to the reference config for the tests below (eval reruns)
 
 
@@ -108,12 +110,21 @@ def _kill_when(proc, run: Path, pattern: str, timeout=900):
     proc.wait()
 
 
-# during dataset writing: its temporary store exists; during training: a checkpoint was saved
+# during dataset writing its temporary store exists; during training a checkpoint has been saved.
+# The killed run starts from a copy of the reference with that stage and those after it removed,
+# so the expensive generation stage is not repeated.
+DOWNSTREAM = {"dataset": ("dataset", "policy", "eval"), "policy": ("policy", "eval")}
+
+
 @pytest.mark.parametrize("stage, pattern", [("dataset", "dataset/.dataset.zarr.tmp-*/data"),
                                             ("policy", "policy/checkpoints/*/*")])
 def test_kill_and_resume_gives_the_same_result(reference, tmp_path, stage, pattern):
     ref, _, _ = reference
     run = tmp_path / "run"
+    shutil.copytree(ref, run)
+    for s in DOWNSTREAM[stage]:
+        (run / ".stages" / f"{s}.json").unlink()
+        shutil.rmtree(run / s)
     proc = opgen_popen(run)
     _kill_when(proc, run, pattern)
     assert not (run / ".stages" / f"{stage}.json").exists()
