@@ -22,7 +22,7 @@ from opgen_jax.report.tables import (
 )
 
 __all__ = ["write_run_report", "write_table_report", "collect_results", "scan_runs", "collection_seconds",
-           "GRID_GENERATORS", "SCAN_VIEWS_PER_S"]
+           "GRID_GENERATORS", "SCAN_VIEWS_PER_S", "grid_viewpoints"]
 
 # The Upper Bound's extra data: a full scan. The paper gives 90 s of data collection for UB against
 # 10 s for a demonstration (Table I), i.e. ~80 s for a ~600-view scan: ~7.5 views per second.
@@ -231,6 +231,24 @@ def _mean_by_column(runs: list[dict], fn) -> dict:
     return {c: float(np.mean(v)) for c, v in vals.items()}
 
 
+def grid_viewpoints(demo):
+    """The rendering grid's cameras: `GRID_AZIMUTHS_DEG` from the demo's mean azimuth, at the median
+    radius and elevation of the demo's motion-phase cameras, looking at the object centre.
+
+    Returns:
+      `Cameras` with `len(GRID_AZIMUTHS_DEG)` poses and the demo's intrinsics.
+    """
+    from opgen_jax.generation.spiral import cameras_on_sphere, mean_azimuth_deg
+
+    c = np.asarray(demo.object_center, np.float64)
+    cam = np.asarray(demo.cam_poses, np.float64)[: max(1, int(demo.bottleneck_index))]
+    rel = cam[:, 4:7] - c
+    dist = np.linalg.norm(rel, axis=1)
+    elev = float(np.median(np.arcsin(np.clip(rel[:, 2] / dist, -1, 1))))
+    az = np.deg2rad(mean_azimuth_deg(cam, c)) + np.deg2rad(np.asarray(GRID_AZIMUTHS_DEG))
+    return cameras_on_sphere(c, float(np.median(dist)), az, np.full_like(az, elev), demo.intrinsics)
+
+
 def _rendering_grid(task: str, runs: list[dict], path: Path) -> Path | None:
     """Fig. 5 for one task: GT | UB (scan) | OP-Gen (hull) | SPARTN (partial) | OP-PCD (pcd), the
     rows present, at 5 viewpoints on the demo's radius and elevation (`GRID_AZIMUTHS_DEG`).
@@ -242,7 +260,6 @@ def _rendering_grid(task: str, runs: list[dict], path: Path) -> Path | None:
     from opgen_jax.demo import load_demo, segment_object
     from opgen_jax.generation import load_views
     from opgen_jax.generation.protocol import nearest_views
-    from opgen_jax.generation.spiral import cameras_on_sphere, mean_azimuth_deg
     from opgen_jax.report.figures import rendering_grid
 
     by_gen: dict = {}
@@ -256,13 +273,7 @@ def _rendering_grid(task: str, runs: list[dict], path: Path) -> Path | None:
     ref = by_gen[gens[0]]["path"]
     demo = load_demo(ref / "demo" / "demo.zarr")
     c = np.asarray(demo.object_center, np.float64)
-    cam = np.asarray(demo.cam_poses, np.float64)[: max(1, int(demo.bottleneck_index))]
-    rel = cam[:, 4:7] - c
-    radius = float(np.median(np.linalg.norm(rel, axis=1)))
-    elev = float(np.median(np.arcsin(np.clip(rel[:, 2] / np.linalg.norm(rel, axis=1), -1, 1))))
-    az0 = np.deg2rad(mean_azimuth_deg(cam, c))
-    az = az0 + np.deg2rad(np.asarray(GRID_AZIMUTHS_DEG))
-    targets = cameras_on_sphere(c, radius, az, np.full_like(az, elev), demo.intrinsics)
+    targets = grid_viewpoints(demo)
     rows = {}
     try:
         from omegaconf import OmegaConf
