@@ -54,6 +54,7 @@ _SIGMA0 = np.array([np.deg2rad(6.0), np.deg2rad(4.0), 0.05, np.deg2rad(4.0), np.
 
 # --- camera parametrisation ------------------------------------------------------------------
 
+@jax.jit
 def camera_from_params(params: jax.Array, centre: jax.Array) -> jax.Array:
     """Wrist-camera poses from shell parameters.
 
@@ -370,11 +371,13 @@ class GGMPPolicy:
         parent = np.arange(self.n_local) % k
         mult = np.array([0.25, 0.5, 1.0, 2.0], np.float32)[np.arange(self.n_local) % 4]
         step = np.ones(B, np.float32)
+        # A numpy Generator seeded from the key: eager jax.random calls on small host arrays cost
+        # more (dispatch, one compilation per shape) than the whole search.
+        rng = np.random.default_rng(np.asarray(jax.random.key_data(key), np.uint32).ravel().tolist())
         for _ in range(self.refine_iters):
-            key, k_n, k_m, k_d = jax.random.split(key, 4)
-            noise = np.asarray(jax.random.normal(k_n, (B, self.n_local, 6)), np.float32)
-            subset = np.asarray(jax.random.bernoulli(k_m, 0.5, (B, self.n_local, 6))) | (
-                np.asarray(jax.nn.one_hot(jax.random.randint(k_d, (B, self.n_local), 0, 6), 6)) > 0)
+            noise = rng.standard_normal((B, self.n_local, 6)).astype(np.float32)
+            subset = rng.random((B, self.n_local, 6)) < 0.5
+            subset[np.arange(B)[:, None], np.arange(self.n_local)[None], rng.integers(0, 6, (B, self.n_local))] = True
             cand = pop[:, parent] + noise * subset * _SIGMA0 * (step[:, None] * mult)[..., None]
             imgs = self._render(cand.reshape(-1, 6)).reshape(B, self.n_local, *images.shape[1:])
             cs = self._scores(images, imgs)
