@@ -120,6 +120,17 @@ def config_key(*parts) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def _remove_stale_temporaries(root: Path, outputs: Sequence[str]) -> None:
+    """Removes what a killed earlier attempt left half-written (`atomic_path` temporaries)."""
+    import shutil
+
+    for o in outputs:
+        target = root / o
+        for stale in target.parent.glob(f".{target.name}.*-*"):
+            if ".tmp-" in stale.name or ".old-" in stale.name:
+                shutil.rmtree(stale, ignore_errors=True) if stale.is_dir() else stale.unlink(missing_ok=True)
+
+
 def run_stage(run: RunDir, stage: str, key: str, outputs: Sequence[str], fn: Callable[[], object],
               *, log: Callable[[str], None] = print) -> bool:
     """Runs `fn` unless the cached output for `key` is complete; records its time.
@@ -131,6 +142,7 @@ def run_stage(run: RunDir, stage: str, key: str, outputs: Sequence[str], fn: Cal
         log(f"[{stage}] reusing {', '.join(outputs)} (cache key {key})")
         return False
     log(f"[{stage}] running")
+    _remove_stale_temporaries(run.root, outputs)
     t0 = time.perf_counter()
     fn()
     dt = time.perf_counter() - t0
@@ -425,6 +437,8 @@ class Pipeline:
 
     def evaluate(self) -> dict:
         self.policy()
+        if not self.spec.policy:
+            self.generate()  # GGMP plans on the generated model instead of learning a policy
         run_stage(self.run, "eval", self.keys["eval"], ["eval/results.json"], self._evaluate, log=self.log)
         return json.loads((self.run.root / "eval" / "results.json").read_text())
 
@@ -450,8 +464,21 @@ class Pipeline:
         write_json(out, self.run.path("eval", "results.json"))
 
     def ggmp_policy(self, demo):
-        raise ConfigError("method=ggmp is not implemented yet (render-and-compare pose estimation + "
-                          "open-loop planning); use no_aug, op_pcd, spartn, op_gen or ub")
+        """GGMP (paper §IV): start pose by render-and-compare against the generated field, a plan
+        on the generated mesh, executed open loop."""
+        from opgen_jax import nerf
+        from opgen_jax.evaluate.ggmp import make_ggmp_policy
+
+        field = nerf.load_field(self.run.root / "nerf")
+
+        def render_model(cams):
+            rgb, _, _ = nerf.render(field, cams)
+            return nerf.to_uint8(rgb)
+
+        return make_ggmp_policy(render_model, self.mesh(), np.asarray(demo.bottleneck_pose),
+                                np.asarray(demo.object_center), demo.T_eef_cam, demo.intrinsics,
+                                self.task.workspace, self.cfg.atg, _key(self.cfg, "ggmp"), device=self.device,
+                                max_steps=self.cfg.eval.max_steps, sdf_cfg=self.cfg.sdf)
 
 
 def jax_split(key):
