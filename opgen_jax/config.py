@@ -53,6 +53,8 @@ class OpgenConfig:
       augment: rendering and labelling (`augment.num_points` is K).
       policy: the diffusion policy.
       eval: closed-loop evaluation.
+      dataset: train on this dataset (zarr/npz in the documented layout) instead of the run's own
+        `dataset/dataset.zarr`; the stages before training are then skipped.
       preset_name: the preset that set the sizes (smoke, cpu, paper; `auto` resolves to one).
       run_dir: output folder; default `runs/<task>-<method>-<timestamp>`.
       seed: master seed; every stage derives its key from it.
@@ -70,6 +72,7 @@ class OpgenConfig:
     augment: AugmentConfig = dataclasses.field(default_factory=AugmentConfig)
     policy: PolicyConfig = dataclasses.field(default_factory=PolicyConfig)
     eval: EvalConfig = dataclasses.field(default_factory=EvalConfig)
+    dataset: str | None = None
     preset_name: str = "smoke"
     run_dir: str | None = None
     seed: int = 0

@@ -249,7 +249,7 @@ class Pipeline:
         k_gen = config_key(k_demo, gen, cfg.generator if gen else None, cfg.nerf if gen else None, cfg.mesh_resolution)
         k_atg = config_key(k_gen, cfg.sdf, cfg.atg, cfg.augment.num_points, cfg.task)
         k_data = config_key(k_atg, cfg.augment, self.spec)
-        k_policy = config_key(k_data, cfg.policy)
+        k_policy = config_key(k_data if not cfg.dataset else _file_key(cfg.dataset), cfg.policy)
         k_eval = config_key(k_policy, cfg.eval)
         self.keys = {"demo": k_demo, "generate": k_gen, "atg": k_atg, "dataset": k_data,
                      "policy": k_policy, "eval": k_eval}
@@ -374,8 +374,6 @@ class Pipeline:
         if renderer == "gt":
             return gt_segmented_renderer(self.task.mesh, self.device)
         if renderer == "generator":
-            import jax
-
             from opgen_jax.demo import segment_object
             from opgen_jax.generation import get_generator
             from opgen_jax.generation.select import input_views, select_input_frames
@@ -389,7 +387,6 @@ class Pipeline:
                 v = gen.generate(inputs, cams, key)
                 return segment_object(np.asarray(v.images), np.asarray(v.masks))
 
-            del jax
             return render_gen
         raise ConfigError(f"unknown augment.renderer '{renderer}'; valid: field, gt, generator")
 
@@ -423,16 +420,23 @@ class Pipeline:
                  self.run.path("dataset", "contact_sheet.png"))
         write_json(summary, self.run.path("dataset", "summary.json"))
 
+    def dataset_path(self) -> Path:
+        return Path(self.cfg.dataset) if self.cfg.dataset else self.run.root / "dataset" / "dataset.zarr"
+
     def policy(self) -> None:
         if not self.spec.policy:
             return
-        self.dataset()
+        if self.cfg.dataset:
+            if not Path(self.cfg.dataset).exists():
+                raise ConfigError(f"dataset={self.cfg.dataset}: no such file or folder")
+        else:
+            self.dataset()
         run_stage(self.run, "policy", self.keys["policy"], ["policy/metrics.json"], self._policy, log=self.log)
 
     def _policy(self) -> None:
         from opgen_jax.policy import train_policy
 
-        train_policy(self.run.root / "dataset" / "dataset.zarr", self.run.path("policy", "x").parent,
+        train_policy(self.dataset_path(), self.run.path("policy", "x").parent,
                      self.cfg.policy, _key(self.cfg, "policy"))
 
     def evaluate(self) -> dict:
@@ -479,6 +483,16 @@ class Pipeline:
                                 np.asarray(demo.object_center), demo.T_eef_cam, demo.intrinsics,
                                 self.task.workspace, self.cfg.atg, _key(self.cfg, "ggmp"), device=self.device,
                                 max_steps=self.cfg.eval.max_steps, sdf_cfg=self.cfg.sdf)
+
+
+def _file_key(path: str) -> str:
+    """Cache key of a user's dataset: its path, size and modification time."""
+    p = Path(path)
+    if not p.exists():
+        return f"missing:{p}"
+    files = [p] if p.is_file() else sorted(q for q in p.rglob("*") if q.is_file())
+    return config_key(str(p.resolve()), [(str(f.relative_to(p)) if f != p else "", f.stat().st_size,
+                                          f.stat().st_mtime_ns) for f in files])
 
 
 def jax_split(key):

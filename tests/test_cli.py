@@ -70,3 +70,24 @@ def test_sweep_is_validated_at_start(tmp_path, args, needle):
     r = opgen(*args, f"hydra.sweep.dir={tmp_path / 's'}")
     assert r.returncode == 2 and needle in r.stderr
     assert not (tmp_path / "s").exists()
+
+
+def test_train_on_a_given_dataset(tmp_path):
+    import json
+
+    import numpy as np
+
+    from opgen_jax.augment.dataset import save_dataset
+
+    rng = np.random.default_rng(0)
+    K = 40
+    pose = np.tile(np.array([1.0, 0, 0, 0, 0, 0, 0.2], np.float32), (K, 1))
+    save_dataset(tmp_path / "d.zarr", img=rng.integers(0, 255, (K, 64, 64, 3), dtype=np.uint8),
+                 action=rng.normal(size=(K, 4, 7)).astype(np.float32), eef_pose=pose, cam_pose=pose,
+                 gripper=np.zeros(K, np.float32), episode_ends=np.array([20, 40]))
+    run = tmp_path / "run"
+    r = opgen("train", f"dataset={tmp_path / 'd.zarr'}", f"run_dir={run}", "preset=smoke", "device=cpu",
+              "policy.num_steps=6", "policy.eval_every=3", "policy.steps_per_call=3")
+    assert r.returncode == 0, r.stderr[-3000:]
+    m = json.loads((run / "policy" / "metrics.json").read_text())
+    assert len(m["train_loss"]) >= 2 and not (run / "demo").exists()  # no upstream stage ran

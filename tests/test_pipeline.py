@@ -142,3 +142,17 @@ def test_kill_and_resume_gives_the_same_result(reference, tmp_path, stage, patte
         assert ra[which]["successes"] == rb[which]["successes"]
         np.testing.assert_allclose(ra[which]["dist_mean"], rb[which]["dist_mean"], rtol=1e-5)
     assert not list(run.rglob(".*tmp-*"))
+
+
+def test_ggmp_reuses_generation_and_evaluates(reference, tmp_path):
+    ref, _, _ = reference
+    run = tmp_path / "run"
+    shutil.copytree(ref, run)
+    for s in ("atg", "dataset", "policy", "eval"):
+        (run / ".stages" / f"{s}.json").unlink()
+        shutil.rmtree(run / s)
+    out = opgen_run(run, "method=ggmp")
+    assert "[generate] reusing" in out and "[eval] running" in out
+    assert "[policy] running" not in out and "[atg] running" not in out
+    res = json.loads((run / "eval" / "results.json").read_text())
+    assert res["method"] == "ggmp" and res["narrow"]["n"] == 2 and res["omni"]["n"] == 2
