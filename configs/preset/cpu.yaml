@@ -1,38 +1,41 @@
 # @package _global_
-# cpu: a meaningful result on a laptop CPU in about 30 minutes (K = 3000, 4k policy steps at
-# reduced width, 30 rollouts per start set). Expect op_gen above no_aug on Omni starts.
+# cpu: a first real result on a laptop CPU (K = 1200 points, 1500 policy steps at reduced width,
+# 20 rollouts per start set); about 30 minutes on a 4-core laptop, about twice that on 2 cores.
+# The radiance field's CPU rendering (~1e4 rays/s) and policy training dominate the time.
 preset_name: cpu
 generator:
   n_queries: 100
-  metric_rings: 3
-  metric_per_ring: 24
+  metric_rings: 2
+  metric_per_ring: 18
 nerf:
   n_levels: 12
-  log2_table_size: 16
+  log2_table_size: 15
   finest_resolution: 512
-  hidden_dim: 64
-  occ_resolution: 64
-  n_samples: 64
-  batch_rays: 4096
-  n_steps: 1500
-  steps_per_chunk: 100
-mesh_resolution: 96
+  hidden_dim: 32
+  occ_resolution: 48
+  n_samples: 32
+  batch_rays: 2048
+  n_steps: 800
+  steps_per_chunk: 50
+mesh_resolution: 80
 sdf: {voxel_size: 0.0075}
 atg:
-  num_trajectories: 60
-  num_seeds: 6
-  num_iters: 150
+  num_trajectories: 40
+  num_seeds: 4
+  num_waypoints: 24
+  num_iters: 120
 augment:
-  num_points: 3000
-  render_batch: 500
+  num_points: 1200
+  render_batch: 300
 policy:
-  resnet_width: 32
-  down_dims: [64, 128, 256]
+  resnet_width: 16
+  down_dims: [32, 64, 128]
   diffusion_step_embed_dim: 64
-  batch_size: 64
-  num_steps: 4000
-  warmup_steps: 200
-  eval_every: 500
+  batch_size: 32
+  num_steps: 1500
+  warmup_steps: 100
+  eval_every: 250
+  steps_per_call: 50
 eval:
-  n_starts: 30
-  max_steps: 150
+  n_starts: 20
+  max_steps: 120
