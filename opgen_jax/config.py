@@ -18,7 +18,7 @@ from opgen_jax.nerf.config import NerfConfig
 from opgen_jax.policy.config import PolicyConfig
 from opgen_jax.world.demonstrator import DemoConfig
 
-__all__ = ["TaskConfig", "OpgenConfig", "register_configs", "to_library"]
+__all__ = ["TaskConfig", "GGMPConfig", "OpgenConfig", "register_configs", "to_library"]
 
 
 @dataclasses.dataclass
@@ -34,6 +34,23 @@ class TaskConfig:
     name: str = "mug"
     mesh: str | None = None
     scale: float | None = None
+
+
+@dataclasses.dataclass
+class GGMPConfig:
+    """The GGMP baseline's render-and-compare search (opgen_jax/evaluate/ggmp.py).
+
+    Attributes:
+      n_candidates: coarse start-pose candidates rendered from the generated field.
+      refine_iters: local random-search rounds per rollout.
+      n_local: candidates per rollout and round.
+      n_rescale: best coarse candidates whose radius is corrected and re-rendered.
+    """
+
+    n_candidates: int = 512
+    refine_iters: int = 24
+    n_local: int = 16
+    n_rescale: int = 32
 
 
 @dataclasses.dataclass
@@ -53,6 +70,7 @@ class OpgenConfig:
       augment: rendering and labelling (`augment.num_points` is K).
       policy: the diffusion policy.
       eval: closed-loop evaluation.
+      ggmp: the GGMP baseline's pose search.
       dataset: train on this dataset (zarr/npz in the documented layout) instead of the run's own
         `dataset/dataset.zarr`; the stages before training are then skipped.
       preset_name: the preset that set the sizes (smoke, cpu, paper; `auto` resolves to one).
@@ -72,6 +90,7 @@ class OpgenConfig:
     augment: AugmentConfig = dataclasses.field(default_factory=AugmentConfig)
     policy: PolicyConfig = dataclasses.field(default_factory=PolicyConfig)
     eval: EvalConfig = dataclasses.field(default_factory=EvalConfig)
+    ggmp: GGMPConfig = dataclasses.field(default_factory=GGMPConfig)
     dataset: str | None = None
     preset_name: str = "smoke"
     run_dir: str | None = None

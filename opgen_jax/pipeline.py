@@ -250,7 +250,7 @@ class Pipeline:
         k_atg = config_key(k_gen, cfg.sdf, cfg.atg, cfg.augment.num_points, cfg.task)
         k_data = config_key(k_atg, cfg.augment, self.spec)
         k_policy = config_key(k_data if not cfg.dataset else _file_key(cfg.dataset), cfg.policy)
-        k_eval = config_key(k_policy, cfg.eval)
+        k_eval = config_key(k_policy, cfg.eval, cfg.ggmp if cfg.method == "ggmp" else None)
         self.keys = {"demo": k_demo, "generate": k_gen, "atg": k_atg, "dataset": k_data,
                      "policy": k_policy, "eval": k_eval}
 
@@ -474,6 +474,7 @@ class Pipeline:
         from opgen_jax.evaluate.ggmp import make_ggmp_policy
 
         field = nerf.load_field(self.run.root / "nerf")
+        g = self.cfg.ggmp
 
         def render_model(cams):
             rgb, _, _ = nerf.render(field, cams)
@@ -482,7 +483,9 @@ class Pipeline:
         return make_ggmp_policy(render_model, self.mesh(), np.asarray(demo.bottleneck_pose),
                                 np.asarray(demo.object_center), demo.T_eef_cam, demo.intrinsics,
                                 self.task.workspace, self.cfg.atg, _key(self.cfg, "ggmp"), device=self.device,
-                                max_steps=self.cfg.eval.max_steps, sdf_cfg=self.cfg.sdf)
+                                max_steps=self.cfg.eval.max_steps, sdf_cfg=self.cfg.sdf,
+                                n_candidates=g.n_candidates, refine_iters=g.refine_iters, n_local=g.n_local,
+                                n_rescale=min(g.n_rescale, g.n_candidates))
 
 
 def _file_key(path: str) -> str:

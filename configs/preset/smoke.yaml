@@ -47,3 +47,8 @@ eval:
   n_starts: 6
   max_steps: 40
   physics: {hold_s: 1.0, settle_s: 0.5}
+ggmp:
+  n_candidates: 48
+  refine_iters: 2
+  n_local: 4
+  n_rescale: 8

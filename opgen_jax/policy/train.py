@@ -327,7 +327,8 @@ def get_trainer(cfg: PolicyConfig, devices=None) -> Trainer:
 def _managers(out_dir: Path):
     import orbax.checkpoint as ocp
 
-    opts = ocp.CheckpointManagerOptions(max_to_keep=1, create=True)
+    # a kill -9 mid-save leaves orbax temporaries behind: clear them when training resumes
+    opts = ocp.CheckpointManagerOptions(max_to_keep=1, create=True, cleanup_tmp_directories=True)
     return (ocp.CheckpointManager((out_dir / "checkpoints" / "latest").absolute(), options=opts),
             ocp.CheckpointManager((out_dir / "checkpoints" / "best").absolute(), options=opts))
 
@@ -466,9 +467,17 @@ def train_policy(
         try:
             state, history = restore_checkpoint(latest_dir, trainer)
         except CheckpointError:
-            if any(latest_dir.iterdir()):
+            import orbax.checkpoint as ocp
+
+            if ocp.CheckpointManager(latest_dir.absolute()).latest_step() is not None:
                 raise
-            state = None  # an empty latest folder (killed before the first save): start afresh
+            # killed before the first save completed (the folder holds at most orbax
+            # temporaries): start afresh
+            import shutil
+
+            for d in (latest_dir, out_dir / "checkpoints" / "best"):
+                shutil.rmtree(d, ignore_errors=True)
+            state = None
     if state is None:
         state = trainer.init_state(k_state)
         history = {"train_loss": [], "val_loss": [], "eval_steps": [], "best_val_loss": None,
