@@ -1,6 +1,7 @@
 # @package _global_
-# cpu: a first real result on a laptop CPU (K = 1200 points, 1500 policy steps at reduced width,
-# 20 rollouts per start set); about 30 minutes on a 4-core laptop, about twice that on 2 cores.
+# cpu: a first real result on a laptop CPU (K = 800 points, 1500 policy steps at reduced width,
+# 20 rollouts per start set). On the busy 2-core dev machine (2026-12-13) the 3D generation took
+# ~10 min and rendering 1200 points ~28 min (1.4 s per image): plan on about an hour on 2 cores.
 # The radiance field's CPU rendering (~1e4 rays/s) and policy training dominate the time.
 preset_name: cpu
 generator:
@@ -25,7 +26,7 @@ atg:
   num_waypoints: 24
   num_iters: 120
 augment:
-  num_points: 1200
+  num_points: 800
   render_batch: 300
 policy:
   resnet_width: 16
