@@ -66,6 +66,12 @@ class RunDir:
         if f.exists():
             self.timings = json.loads(f.read_text())
 
+    def folder(self, name: str) -> Path:
+        """`<run>/<name>/`, created."""
+        p = self.root / name
+        p.mkdir(parents=True, exist_ok=True)
+        return p
+
     def path(self, *parts: str) -> Path:
         p = self.root.joinpath(*parts)
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -277,14 +283,16 @@ class Pipeline:
                   ["generation/views.npz", "nerf", "mesh/object.obj"], self._generate, log=self.log)
 
     def _generate(self) -> None:
+        import jax
+
         from opgen_jax import nerf
         from opgen_jax.generation.stage import run_generation
         from opgen_jax.mesh import export_obj, extract_mesh, mesh_report
 
         demo = self.demo()
         gcfg = dataclasses.replace(self.cfg.generator, generator=generator_name(self.cfg))
-        k_gen, k_fit = jax_split(_key(self.cfg, "generate"))
-        res = run_generation(demo, self.task, gcfg, k_gen, self.run.path("generation", "x").parent,
+        k_gen, k_fit = jax.random.split(_key(self.cfg, "generate"))
+        res = run_generation(demo, self.task, gcfg, k_gen, self.run.folder("generation"),
                              nerf_cfg=self.nerf_cfg(), device=self.device)
         field = res.get("field")
         if field is None:
@@ -295,7 +303,7 @@ class Pipeline:
         export_obj(mesh, self.run.path("mesh", "object.obj"))
         rep = mesh_report(mesh)
         metrics = dict(res.get("metrics") or {})
-        metrics["mesh"] = dataclasses.asdict(rep) if dataclasses.is_dataclass(rep) else dict(rep._asdict())
+        metrics["mesh"] = dataclasses.asdict(rep)
         from opgen_jax.mesh import chamfer_distance
 
         metrics["mesh"]["chamfer_to_true_m"] = float(chamfer_distance(mesh, self.task.mesh))
@@ -436,7 +444,7 @@ class Pipeline:
     def _policy(self) -> None:
         from opgen_jax.policy import train_policy
 
-        train_policy(self.dataset_path(), self.run.path("policy", "x").parent,
+        train_policy(self.dataset_path(), self.run.folder("policy"),
                      self.cfg.policy, _key(self.cfg, "policy"))
 
     def evaluate(self) -> dict:
@@ -496,12 +504,6 @@ def _file_key(path: str) -> str:
     files = [p] if p.is_file() else sorted(q for q in p.rglob("*") if q.is_file())
     return config_key(str(p.resolve()), [(str(f.relative_to(p)) if f != p else "", f.stat().st_size,
                                           f.stat().st_mtime_ns) for f in files])
-
-
-def jax_split(key):
-    import jax
-
-    return tuple(jax.random.split(key))
 
 
 def gt_segmented_renderer(mesh, device, *, with_masks: bool = False):
