@@ -220,6 +220,9 @@ METHODS = {
 }
 
 
+AUGMENT_RENDERERS = ("field", "mesh", "gt", "generator")
+
+
 def method_spec(name: str) -> MethodSpec:
     if name not in METHODS:
         raise ConfigError(f"unknown method '{name}'; valid: {', '.join(METHODS)}")
@@ -248,6 +251,8 @@ class Pipeline:
         self.cfg, self.run, self.log = cfg, run, log
         self.device = warp_device(cfg)
         self.spec = method_spec(cfg.method)
+        if cfg.augment.renderer not in AUGMENT_RENDERERS:
+            raise ConfigError(f"unknown augment.renderer '{cfg.augment.renderer}'; valid: {', '.join(AUGMENT_RENDERERS)}")
         self._task = None
         k_task = config_key(cfg.task, cfg.seed)
         k_demo = config_key(k_task, cfg.demo)
@@ -367,8 +372,18 @@ class Pipeline:
         run_stage(self.run, "dataset", self.keys["dataset"], ["dataset/dataset.zarr"], self._dataset, log=self.log)
 
     def render_fn(self, demo):
-        """The renderer of augmented views for this method (DESIGN.md §5)."""
-        renderer = self.spec.renderer if self.cfg.augment.renderer == "field" else self.cfg.augment.renderer
+        """The renderer of augmented views for this method (DESIGN.md §5).
+
+        `augment.renderer`: "field" keeps the method's own renderer (the fitted field for spartn,
+        op_gen and ub; the generator for op_pcd); "mesh" renders the field through its extracted,
+        radiance-coloured mesh with the warp ray caster instead (about 300x faster on a CPU; the
+        cpu and smoke presets use it), where the method would use the field; "gt" and "generator"
+        override every method.
+        """
+        choice = self.cfg.augment.renderer
+        renderer = self.spec.renderer if choice in ("field", "mesh") else choice
+        if renderer == "field" and choice == "mesh":
+            return field_mesh_renderer(self.mesh(), self.device)
         if renderer == "field":
             from opgen_jax import nerf
 
@@ -396,7 +411,7 @@ class Pipeline:
                 return segment_object(np.asarray(v.images), np.asarray(v.masks))
 
             return render_gen
-        raise ConfigError(f"unknown augment.renderer '{renderer}'; valid: field, gt, generator")
+        raise ConfigError(f"unknown augment.renderer '{renderer}'; valid: {', '.join(AUGMENT_RENDERERS)}")
 
     def _dataset(self) -> None:
         from opgen_jax.augment.stage import build_dataset
@@ -517,6 +532,22 @@ def gt_segmented_renderer(mesh, device, *, with_masks: bool = False):
         out = render(scene, cams)
         img = segment_object(out.rgb, out.mask)
         return (img, out.mask) if with_masks else img
+
+    return fn
+
+
+def field_mesh_renderer(mesh, device):
+    """Renders a radiance field's extracted mesh, coloured by the field's radiance at its vertices,
+    as the field would look: unlit (ambient 1, no shadows, the radiance already holds the shading),
+    the object segmented onto the constant background like the field's own renders."""
+    from opgen_jax.demo import segment_object
+    from opgen_jax.world.render import build_scene, render
+
+    scene = build_scene(mesh, device=device)
+
+    def fn(cams):
+        out = render(scene, cams, ambient=1.0, shadows=False)
+        return segment_object(out.rgb, out.mask)
 
     return fn
 

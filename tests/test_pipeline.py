@@ -23,6 +23,9 @@ TINY = [
     "mesh_resolution=48",
     "atg.num_trajectories=4", "atg.num_iters=40",
     "augment.num_points=96", "augment.render_batch=48",
+    # the field itself (the smoke preset renders its mesh): the kill test needs a dataset stage
+    # long enough to be caught mid-write, and the mesh renderer is checked against these images
+    "augment.renderer=field",
     "policy.num_steps=40", "policy.eval_every=20", "policy.steps_per_call=20",
     "eval.n_starts=2", "eval.max_steps=8",
 ]
@@ -85,6 +88,31 @@ def test_rerun_reuses_everything(reference):
     assert "running" not in out
     assert (run / "eval" / "results.json").read_text() == before
     assert again < 0.5 * first
+
+
+def test_field_mesh_renderer_matches_the_field(reference):
+    """The cpu/smoke presets' `augment.renderer=mesh` against the field's own renders (oracle)."""
+    import trimesh
+
+    from opgen_jax.demo import load_demo
+    from opgen_jax.geometry import Cameras
+    from opgen_jax.pipeline import field_mesh_renderer
+
+    run, _, _ = reference
+    ds = load_dataset(run / "dataset" / "dataset.zarr")
+    intr = load_demo(run / "demo" / "demo.zarr").intrinsics
+    mesh = trimesh.load(run / "mesh" / "object.obj", force="mesh", process=False)
+    idx = np.linspace(0, len(ds.img) - 1, 16).round().astype(int)
+    img = field_mesh_renderer(mesh, "cpu")(Cameras(poses=ds.cam_pose[idx].astype(np.float32), intrinsics=intr))
+    ref = ds.img[idx].astype(np.float64)
+    assert img.shape == ref.shape and img.dtype == np.uint8
+    psnr = 10 * np.log10(255.0**2 / np.mean((img - ref) ** 2))
+    # measured 30.5 dB on a cpu-preset mug field; this tiny, barely fitted field is blurrier
+    assert psnr > 22.0, psnr
+    # the object is where the field has it: masks agree on most object pixels
+    m_mesh, m_field = img.max(-1) > 0, ref.max(-1) > 8
+    iou = (m_mesh & m_field).sum() / max((m_mesh | m_field).sum(), 1)
+    assert iou > 0.6, iou
 
 
 def test_changed_option_reruns_only_what_depends_on_it(reference):

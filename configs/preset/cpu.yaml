@@ -1,8 +1,8 @@
 # @package _global_
-# cpu: a first real result on a laptop CPU (K = 800 points, 1500 policy steps at reduced width,
-# 20 rollouts per start set). On the busy 2-core dev machine (2026-12-13) the 3D generation took
-# ~10 min and rendering 1200 points ~28 min (1.4 s per image): plan on about an hour on 2 cores.
-# The radiance field's CPU rendering (~1e4 rays/s) and policy training dominate the time.
+# cpu: a first real result on a laptop CPU (K = 2000 points, 4000 policy steps at reduced width,
+# 20 rollouts per start set). The dataset is rendered from the field's coloured mesh (30 dB from
+# the field's own renders, ~300x faster on a CPU). Fitting the field (~10 min on 2 cores) and
+# training the policy (~8 steps/s on 2 cores: ~9 min) take most of the time.
 preset_name: cpu
 generator:
   n_queries: 100
@@ -26,16 +26,17 @@ atg:
   num_waypoints: 24
   num_iters: 120
 augment:
-  num_points: 800
+  num_points: 2000
   render_batch: 300
+  renderer: mesh  # the field's coloured mesh, ray cast: ~300x faster than the field on a CPU
 policy:
   resnet_width: 16
   down_dims: [32, 64, 128]
   diffusion_step_embed_dim: 64
   batch_size: 32
-  num_steps: 1500
+  num_steps: 4000
   warmup_steps: 100
-  eval_every: 250
+  eval_every: 500
   steps_per_call: 50
 eval:
   n_starts: 20

@@ -34,6 +34,7 @@ atg:
 augment:
   num_points: 400
   render_batch: 200
+  renderer: mesh  # the field's coloured mesh, ray cast: ~300x faster than the field on a CPU
 policy:
   resnet_width: 8
   down_dims: [32, 64]

@@ -21,9 +21,11 @@ class AugmentConfig:
         paper: under 1 % of the poses are near the bottleneck, so it oversamples them); 0 keeps
         uniform weights.
       render_batch: cameras per render call.
-      renderer: what renders the new views: "field" (the fitted radiance field, the paper's
-        choice), "gt" (the ground-truth renderer: a perfect generator), "pcd" (point splatting,
-        OP-PCD).
+      renderer: what renders the new views: "field" (each method's own: the fitted radiance
+        field, the paper's choice, or the point splatter for op_pcd), "mesh" (where a method
+        renders the field, render the field's extracted radiance-coloured mesh with the warp ray
+        caster: ~300x faster on a CPU, used by the cpu and smoke presets), "gt" (the ground-truth
+        renderer: a perfect generator), "generator" (the generator itself).
     """
 
     num_points: int = 20000

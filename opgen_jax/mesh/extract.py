@@ -20,6 +20,7 @@ __all__ = [
     "export_obj",
     "chamfer_distance",
     "default_level",
+    "surface_colours",
 ]
 
 
@@ -136,13 +137,34 @@ def extract_mesh(
     trimesh.repair.fill_holes(mesh)
     trimesh.repair.fix_normals(mesh)
     if colors and field is not None:
-        from opgen_jax.nerf.field import radiance
-
-        rgb = np.asarray(radiance(field, mesh.vertices.astype(np.float32)))
+        rgb = surface_colours(field, mesh, offset=2.0 * float(spacing.max()))
         rgba = np.concatenate([np.clip(np.rint(rgb * 255), 0, 255), np.full((len(rgb), 1), 255)], 1)
         mesh.visual.vertex_colors = rgba.astype(np.uint8)
     mesh.metadata["n_components"] = n_comp
     return mesh
+
+
+def surface_colours(field, mesh: trimesh.Trimesh, offset: float, chunk: int = 2**14) -> np.ndarray:
+    """What the field (a nerf `Field`) shows at each vertex, seen from outside along the vertex normal: `(V, 3)`.
+
+    The radiance AT a vertex is a poor colour: marching cubes puts vertices where the density is
+    still low, where the colour network was never supervised (measured on a mug field: vertex
+    radiance averages 0.19 while the field's renders of the object average ~0.5). Instead each
+    vertex gets the volume-rendered colour of a ray that starts `offset` outside it and looks
+    back along the normal, un-premultiplied by its opacity.
+    """
+    import jax.numpy as jnp
+
+    from opgen_jax.nerf.render import _render_flat
+
+    n = np.asarray(mesh.vertex_normals, np.float64)
+    o = np.asarray(mesh.vertices, np.float64) + offset * n
+    rgb, alpha, _ = _render_flat(field, jnp.asarray(o, jnp.float32), jnp.asarray(-n, jnp.float32), chunk)
+    bg = np.asarray(field.cfg.background, np.float64)
+    rgb, alpha = np.asarray(rgb, np.float64), np.asarray(alpha, np.float64)[:, None]
+    # the render is c * alpha + bg * (1 - alpha): recover c where the ray met the surface
+    col = (rgb - bg * (1.0 - alpha)) / np.maximum(alpha, 1e-3)
+    return np.clip(np.where(alpha > 0.05, col, rgb), 0.0, 1.0)
 
 
 def mesh_report(mesh: trimesh.Trimesh) -> MeshReport:

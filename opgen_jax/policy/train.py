@@ -187,6 +187,11 @@ class Trainer:
         self.replicated = NamedSharding(self.mesh, P())
         self.batch_sharded = NamedSharding(self.mesh, P("data"))
         self._run = jax.jit(self._run_steps, static_argnums=2, donate_argnums=0)
+        self._step = jax.jit(self.train_step, donate_argnums=0)
+        # XLA:CPU runs the convolutions inside a while loop (lax.scan) about 4x slower than the same
+        # step jitted on its own (measured: 480 vs 115 ms per step at batch 32), so on CPU the steps
+        # are dispatched one by one; accelerators fuse them into one scan.
+        self._fuse = devices[0].platform != "cpu"
         self._val = jax.jit(self._val_loss)
 
     # ---- state ------------------------------------------------------------------------------
@@ -287,9 +292,15 @@ class Trainer:
         return jax.lax.scan(lambda s, _: self.train_step(s, data), state, None, length=n)
 
     def run(self, state: TrainState, data: DeviceData, n: int) -> tuple[TrainState, jax.Array]:
-        """`n` fused training steps (one jitted lax.scan; `state` is donated). Returns (state, (n,) losses)."""
+        """`n` training steps (one jitted lax.scan on accelerators; `state` is donated). Returns (state, (n,) losses)."""
         with self.mesh:
-            return self._run(state, data, n)
+            if self._fuse:
+                return self._run(state, data, n)
+            losses = []
+            for _ in range(n):
+                state, loss = self._step(state, data)
+                losses.append(loss)
+            return state, jnp.stack(losses)
 
     def _val_loss(self, params, data: DeviceData, key):
         def chunk(args):
