@@ -36,6 +36,7 @@ policy:
   batch_size: 32
   num_steps: 4000
   warmup_steps: 100
+  lr: 0.001  # 1e-4 (diffusion_policy's) learns too slowly for a 4000-step budget: val loss 0.53 vs 0.17 after 800 steps
   eval_every: 500
   steps_per_call: 50
 eval:

@@ -42,6 +42,7 @@ policy:
   batch_size: 32
   num_steps: 200
   warmup_steps: 20
+  lr: 0.001  # short schedules learn faster at 1e-3 (see the cpu preset)
   eval_every: 100
   steps_per_call: 50
 eval:
