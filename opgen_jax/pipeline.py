@@ -261,9 +261,13 @@ class Pipeline:
         k_atg = config_key(k_gen, cfg.sdf, cfg.atg, cfg.augment.num_points, cfg.task)
         k_data = config_key(k_atg, cfg.augment, self.spec)
         k_policy = config_key(k_data if not cfg.dataset else _file_key(cfg.dataset), cfg.policy)
-        k_eval = config_key(k_policy, cfg.eval, cfg.ggmp if cfg.method == "ggmp" else None)
+        # the paper's simulator (eval.simulator=nerf): a field fitted to the full GT scan
+        scan_cfg = dataclasses.replace(cfg.generator, generator="scan")
+        k_sim = config_key(k_demo, scan_cfg, cfg.nerf)
+        k_eval = config_key(k_policy, cfg.eval, cfg.ggmp if cfg.method == "ggmp" else None,
+                            k_sim if cfg.eval.simulator == "nerf" else None)
         self.keys = {"demo": k_demo, "generate": k_gen, "atg": k_atg, "dataset": k_data,
-                     "policy": k_policy, "eval": k_eval}
+                     "policy": k_policy, "simfield": k_sim, "eval": k_eval}
 
     # cached artefacts ----------------------------------------------------------------------
     @property
@@ -466,15 +470,70 @@ class Pipeline:
         self.policy()
         if not self.spec.policy:
             self.generate()  # GGMP plans on the generated model instead of learning a policy
+        if self.cfg.eval.simulator == "nerf":
+            self.sim_field()
         run_stage(self.run, "eval", self.keys["eval"], ["eval/results.json"], self._evaluate, log=self.log)
         return json.loads((self.run.root / "eval" / "results.json").read_text())
 
-    def _evaluate(self) -> None:
-        from opgen_jax.evaluate import Simulator, evaluate_policy
+    def sim_field(self):
+        """The paper's visual simulator: a field fitted to the full ground-truth scan (~600 views
+        at paper scale), cached in `sim/nerf` with its fidelity in `sim/metrics.json`."""
+        from opgen_jax import nerf
+
+        run_stage(self.run, "simfield", self.keys["simfield"], ["sim/nerf", "sim/metrics.json"],
+                  self._sim_field, log=self.log)
+        return nerf.load_field(self.run.root / "sim" / "nerf")
+
+    def _sim_field(self) -> None:
+        import jax
+
+        from opgen_jax import nerf
+        from opgen_jax.demo import segment_object
+        from opgen_jax.generation import get_generator
+        from opgen_jax.generation.stage import generation_inputs
 
         demo = self.demo()
-        sim = Simulator.from_render_fn(gt_segmented_renderer(self.task.mesh, self.device, with_masks=True),
-                                       demo.T_eef_cam, demo.intrinsics, mesh=self.task.mesh, name="gt")
+        gcfg = dataclasses.replace(self.cfg.generator, generator="scan")
+        k_gen, k_fit = jax.random.split(_key(self.cfg, "simfield"))
+        _, inputs, queries, _, _ = generation_inputs(demo, gcfg)
+        views = get_generator("scan", gcfg, task=self.task, device=self.device).generate(inputs, queries, k_gen)
+        self.log(f"[simfield] fitting the simulator's field to {len(views)} ground-truth scan views")
+        field = nerf.fit(views, self.nerf_cfg(), k_fit)
+        # fidelity where it matters: the demo's own (segmented, ground-truth) frames
+        idx = np.linspace(0, len(demo.images) - 1, min(16, len(demo.images))).round().astype(int)
+        from opgen_jax.geometry import Cameras
+
+        rgb, _, _ = nerf.render(field, Cameras(poses=np.asarray(demo.cam_poses[idx], np.float32),
+                                                intrinsics=demo.intrinsics))
+        ref = segment_object(demo.images[idx], demo.masks[idx]).astype(np.float64)
+        mse = float(np.mean((np.asarray(nerf.to_uint8(rgb), np.float64) - ref) ** 2))
+        nerf.save_field(field, self.run.path("sim", "nerf"))
+        write_json({"n_views": len(views), "psnr_demo_frames": 10 * np.log10(255.0**2 / max(mse, 1e-12)),
+                    "n_frames": len(idx)}, self.run.path("sim", "metrics.json"))
+
+    def simulator(self, demo):
+        """The visual simulator named by `eval.simulator`: "gt" (warp, the true mesh) or "nerf"."""
+        from opgen_jax.evaluate import Simulator
+
+        if self.cfg.eval.simulator == "nerf":
+            from opgen_jax import nerf
+
+            field = self.sim_field()
+
+            def render_field(cams):
+                rgb, _, alpha = nerf.render(field, cams)
+                return np.asarray(nerf.to_uint8(rgb)), np.asarray(alpha) > 0.5
+
+            return Simulator.from_render_fn(render_field, demo.T_eef_cam, demo.intrinsics, mesh=self.task.mesh,
+                                            name="nerf")
+        return Simulator.from_render_fn(gt_segmented_renderer(self.task.mesh, self.device, with_masks=True),
+                                        demo.T_eef_cam, demo.intrinsics, mesh=self.task.mesh, name="gt")
+
+    def _evaluate(self) -> None:
+        from opgen_jax.evaluate import evaluate_policy
+
+        demo = self.demo()
+        sim = self.simulator(demo)
         if self.spec.policy:
             from opgen_jax.policy import Policy
 
@@ -484,7 +543,6 @@ class Pipeline:
             policy_fn = self.ggmp_policy(demo)
         res = evaluate_policy(policy_fn, self.task, self.cfg.eval, _key(self.cfg, "eval"), simulator=sim,
                               T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics)
-        res = {k: v for k, v in res.items() if k != "simulator"}
         out = {"task": self.cfg.task.name, "method": self.cfg.method, "generator": generator_name(self.cfg),
                "variant": self.cfg.atg.variant, "seed": self.cfg.seed, **res,
                "timings": {**(res.get("timings") or {}), "stages": dict(self.run.timings)}}

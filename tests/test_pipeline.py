@@ -172,6 +172,25 @@ def test_kill_and_resume_gives_the_same_result(reference, tmp_path, stage, patte
     assert not list(run.rglob(".*tmp-*"))
 
 
+def test_eval_in_the_full_scan_field_simulator(reference, tmp_path):
+    """eval.simulator=nerf (the paper's simulator): fits a field to the GT scan, caches it, and
+    evaluates in it; only the evaluation and that field are new."""
+    ref, _, _ = reference
+    run = tmp_path / "run"
+    shutil.copytree(ref, run)
+    out = opgen_run(run, "eval.simulator=nerf")
+    for stage in ("generate", "atg", "dataset", "policy"):
+        assert f"[{stage}] reusing" in out, stage
+    assert "[simfield] running" in out and "[eval] running" in out
+    res = json.loads((run / "eval" / "results.json").read_text())
+    assert res["simulator"] == "nerf" and res["narrow"]["n"] == 2 and res["omni"]["n"] == 2
+    sim = json.loads((run / "sim" / "metrics.json").read_text())
+    # a field of the true object's full scan reproduces the demo's own GT frames (the oracle)
+    assert sim["psnr_demo_frames"] > 20.0, sim
+    again = opgen_run(run, "eval.simulator=nerf")
+    assert "[simfield] reusing" in again and "[eval] reusing" in again
+
+
 def test_ggmp_reuses_generation_and_evaluates(reference, tmp_path):
     ref, _, _ = reference
     run = tmp_path / "run"

@@ -56,7 +56,8 @@ class EvalConfig:
       close_threshold: the policy commands "close" when the gripper action exceeds this.
       narrow_half_width_deg: Narrow starts lie within ± this of the demo azimuth, Omni outside.
       start_perturb_deg: random tilt of the start orientations (0: camera exactly on the object).
-      simulator: "gt" (ground-truth renderer) or "nerf" (a fitted field, passed as a Simulator).
+      simulator: "gt" (ground-truth renderer) or "nerf" (the paper's: a field fitted to the full GT
+        scan; `opgen run/eval` fit and cache it in `<run>/sim/`, the library takes it as a Simulator).
       collision_margin: a sphere counts as colliding when it penetrates more than this, m.
       out_of_view_min_pixels: a frame is "out of view" when the object mask has fewer pixels.
       record_trajectory: keep every rollout's EEF poses (for videos).

@@ -22,6 +22,7 @@ from opgen_jax.io import atomic_path, write_json
 
 __all__ = [
     "run_generation",
+    "generation_inputs",
     "save_views",
     "load_views",
     "nerf_available",
@@ -127,6 +128,27 @@ def load_views(path: str | Path) -> Views:
         return Views(images=z["images"], masks=z["masks"], cameras=Cameras(poses=z["poses"], intrinsics=intr), depth=depth)
 
 
+def generation_inputs(demo: Demo, cfg: GenerationConfig):
+    """The generator's inputs and queries for a demo (paper §III-C).
+
+    Returns:
+      `(idx, inputs, queries, demo_azimuth_deg, radius)`: the sampled motion-phase frame indices,
+      their views, the spiral of query cameras around the object centre (starting at the demo's
+      azimuth, at `cfg.radius` or the inputs' median distance), the demo's mean azimuth and that
+      radius.
+    """
+    center = np.asarray(demo.object_center, np.float64)
+    idx = select_input_frames(demo, cfg.n_inputs)
+    inputs = input_views(demo, idx)
+    demo_az = mean_azimuth_deg(np.asarray(inputs.cameras.poses), center)
+    cam_dist = np.linalg.norm(np.asarray(inputs.cameras.poses, np.float64)[:, 4:7] - center, axis=1)
+    radius = float(cfg.radius) if cfg.radius is not None else float(np.median(cam_dist))
+    queries = spiral_queries(center, radius, cfg.n_queries, turns=cfg.spiral_turns,
+                             min_elevation=cfg.min_elevation_deg, max_elevation=cfg.max_elevation_deg,
+                             start_azimuth=demo_az, intrinsics=demo.intrinsics)
+    return idx, inputs, queries, demo_az, radius
+
+
 def run_generation(
     demo: Demo,
     task,
@@ -158,14 +180,7 @@ def run_generation(
     k_gen, k_fit = jax.random.split(key)
     timings = {}
     center = np.asarray(demo.object_center, np.float64)
-    idx = select_input_frames(demo, cfg.n_inputs)
-    inputs = input_views(demo, idx)
-    demo_az = mean_azimuth_deg(np.asarray(inputs.cameras.poses), center)
-    cam_dist = np.linalg.norm(np.asarray(inputs.cameras.poses, np.float64)[:, 4:7] - center, axis=1)
-    radius = float(cfg.radius) if cfg.radius is not None else float(np.median(cam_dist))
-    queries = spiral_queries(center, radius, cfg.n_queries, turns=cfg.spiral_turns,
-                             min_elevation=cfg.min_elevation_deg, max_elevation=cfg.max_elevation_deg,
-                             start_azimuth=demo_az, intrinsics=demo.intrinsics)
+    idx, inputs, queries, demo_az, radius = generation_inputs(demo, cfg)
     gen = get_generator(cfg.generator, cfg, task=task, device=device)
     t0 = time.perf_counter()
     views = gen.generate(inputs, queries, k_gen)

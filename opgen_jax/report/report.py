@@ -51,9 +51,11 @@ def write_run_report(run_dir: str | os.PathLike) -> Path:
         try:
             res = json.loads(res_path.read_text())
             table = results_table([res])
+            sim_name = {"gt": "ground-truth renderer", "nerf": "full-scan radiance field"}.get(
+                res.get("simulator", "gt"), str(res.get("simulator")))
         except (ValueError, KeyError, TypeError) as e:
-            table = f"(eval/results.json unreadable: {type(e).__name__}: {e})"
-        lines += ["## Closed-loop success (visual simulator)", "",
+            table, sim_name = f"(eval/results.json unreadable: {type(e).__name__}: {e})", "?"
+        lines += [f"## Closed-loop success (visual simulator: {sim_name})", "",
                   "Success: the EEF within 1 cm of the bottleneck when the policy commands the skill. "
                   "Intervals are 95% Wilson score intervals. 'physical': the skill replayed in MuJoCo "
                   "from where the policy stopped achieved the task.", "", table, ""]

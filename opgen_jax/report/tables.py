@@ -7,13 +7,14 @@ from collections.abc import Sequence
 __all__ = ["markdown_table", "timings_table", "results_table", "format_sr", "wilson_cell", "table1", "table2",
            "total_table", "pooled", "run_distance", "table1_column", "METHOD_ORDER", "VARIANT_ORDER"]
 
-STAGE_ORDER = ("demo", "generate", "atg", "dataset", "policy", "eval", "report")
+STAGE_ORDER = ("demo", "generate", "atg", "dataset", "policy", "simfield", "eval", "report")
 STAGE_NAMES = {
     "demo": "data collection (scripted demo)",
     "generate": "3D generation (views + field + mesh)",
     "atg": "anchored trajectory generation",
     "dataset": "rendering + labelling",
     "policy": "policy training",
+    "simfield": "simulator field (full GT scan, eval.simulator=nerf)",
     "eval": "closed-loop evaluation",
     "report": "report",
 }
