@@ -185,13 +185,54 @@ def _render_flat(field: Field, origins: jax.Array, dirs: jax.Array, chunk: int):
     return rgb.reshape(-1, 3)[:n], alpha.reshape(-1)[:n], t.reshape(-1)[:n]
 
 
-def render(field: Field, cameras: Cameras, *, chunk: int = 2**15) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """Render every pixel of every camera (one jitted call; rays processed `chunk` at a time).
+@partial(jax.jit, static_argnames=("chunk",))
+def _valid_flat(field: Field, origins: jax.Array, dirs: jax.Array, chunk: int) -> jax.Array:
+    """`(B,)` bool: the ray meets an occupied cell (the only rays the network can colour)."""
+    n = origins.shape[0]
+    pad = (-n) % chunk
+    o = jnp.pad(origins, ((0, pad), (0, 0))).reshape(-1, chunk, 3)
+    d = jnp.pad(dirs, ((0, pad), (0, 0)), constant_values=1.0 / np.sqrt(3.0)).reshape(-1, chunk, 3)
+
+    def one(args):
+        return sample_along_rays(field.occ_bits, args[0], args[1], field.cfg, None)[2]
+
+    return jax.lax.map(one, (o, d)).reshape(-1)[:n]
+
+
+def _render_occupied(field: Field, origins: jax.Array, dirs: jax.Array, chunk: int):
+    """`_render_flat` of only the rays that meet occupied cells; the rest are exactly background.
+
+    Such a ray has zero density everywhere (`_march` masks it), so it composites to the background
+    with alpha 0 and distance 0: skipping it changes nothing. The occupied rays are gathered,
+    padded to a power-of-two number of chunks (few distinct shapes, few compilations), rendered
+    and scattered back. On a 64x64 view of a mug most rays miss the object's cells.
+    """
+    n = origins.shape[0]
+    idx = np.flatnonzero(np.asarray(_valid_flat(field, origins, dirs, chunk)))
+    bg = jnp.asarray(field.cfg.background, jnp.float32)
+    rgb = jnp.broadcast_to(bg, (n, 3))
+    alpha = jnp.zeros((n,), jnp.float32)
+    dist = jnp.zeros((n,), jnp.float32)
+    if len(idx) == 0:
+        return rgb, alpha, dist
+    n_chunks = 1 << int(np.ceil(np.log2(max(1, -(-len(idx) // chunk)))))
+    take = jnp.asarray(np.pad(idx, (0, n_chunks * chunk - len(idx)), mode="edge"))
+    c_rgb, c_alpha, c_dist = _render_flat(field, origins[take], dirs[take], chunk)
+    k = len(idx)
+    sel = take[:k]
+    return rgb.at[sel].set(c_rgb[:k]), alpha.at[sel].set(c_alpha[:k]), dist.at[sel].set(c_dist[:k])
+
+
+def render(field: Field, cameras: Cameras, *, chunk: int = 2**15,
+           skip_empty: bool = True) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Render every pixel of every camera (rays processed `chunk` at a time).
 
     Args:
       field: a fitted field.
       cameras: `N` cameras (OpenCV convention, rays from `geometry.pixel_rays`).
       chunk: rays per network call; bounds memory, does not change the result.
+      skip_empty: evaluate the network only on rays that meet an occupied cell (exact: the others
+        are background); False renders every ray in one jitted call.
 
     Returns:
       rgb `(N, H, W, 3)` float32 in [0, 1] composited over `field.cfg.background`, depth
@@ -203,7 +244,8 @@ def render(field: Field, cameras: Cameras, *, chunk: int = 2**15) -> tuple[jax.A
     N, H, W = dirs.shape[:3]
     n = N * H * W
     chunk = int(max(1, min(chunk, n)))
-    rgb, alpha, t = _render_flat(field, origins.reshape(-1, 3), dirs.reshape(-1, 3), chunk)
+    flat = _render_occupied if skip_empty else _render_flat
+    rgb, alpha, t = flat(field, origins.reshape(-1, 3), dirs.reshape(-1, 3), chunk)
     z_axis = jaxlie.SE3(poses).rotation().as_matrix()[:, :, 2]  # (N, 3) camera +z in world
     dz = jnp.einsum("nhwi,ni->nhw", dirs, z_axis)
     alpha = alpha.reshape(N, H, W)

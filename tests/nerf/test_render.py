@@ -77,3 +77,34 @@ def test_sampling_without_jitter_is_midpoint():
                                     cfg, None)
     np.testing.assert_allclose(t[0], 1.0 + np.array([0.25, 0.75, 1.25, 1.75]), atol=1e-6)
     np.testing.assert_allclose(delta[0], 0.5, rtol=1e-6)
+
+
+def test_skipping_empty_rays_changes_nothing():
+    """render(skip_empty=True) evaluates the network on occupied rays only; the dense render of
+    every ray is the oracle (same field, same cameras)."""
+    import jax
+
+    from opgen_jax.geometry import Cameras, Intrinsics, look_at
+    from opgen_jax.nerf import init_field, render
+
+    cfg = NerfConfig(center=(0.0, 0.0, 0.05), half_size=0.1, n_levels=4, log2_table_size=12,
+                     base_resolution=8, finest_resolution=64, occ_resolution=16, n_samples=16,
+                     occ_march_samples=32, background=(0.1, 0.2, 0.3))
+    field = init_field(cfg, jax.random.key(3))
+    # a random-weight field (non-trivial colours and densities), occupied only inside a ball
+    table = field.params["params"]["hash_table"]
+    params = {"params": {**field.params["params"], "hash_table": table * 2e4}}
+    g = (np.arange(16) + 0.5) / 16 * 0.2 - 0.1
+    xx, yy, zz = np.meshgrid(g, g, g, indexing="ij")
+    ball = np.sqrt(xx**2 + yy**2 + zz**2) < 0.04
+    field = field.replace(params=params, occ_bits=jnp.asarray(ball))
+    eyes = np.array([[0.25, 0.0, 0.1], [0.0, -0.3, 0.2], [-0.2, 0.15, 0.05]], np.float32)
+    poses = look_at(jnp.asarray(eyes), jnp.broadcast_to(jnp.asarray([0.0, 0.0, 0.05]), eyes.shape))
+    cams = Cameras(poses=poses.wxyz_xyz, intrinsics=Intrinsics.from_fov(60.0, 24, 24))
+    fast = [np.asarray(x) for x in render(field, cams, chunk=256, skip_empty=True)]
+    dense = [np.asarray(x) for x in render(field, cams, chunk=256, skip_empty=False)]
+    alpha = dense[2]
+    assert 0.05 < (alpha > 1e-4).mean() < 0.7  # the test has rays of both kinds
+    for a, b in zip(fast, dense):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+    assert np.allclose(fast[0][alpha == 0], [0.1, 0.2, 0.3])  # empty rays are the background
