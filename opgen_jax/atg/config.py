@@ -33,6 +33,13 @@ class ATGConfig:
       table_height, table_margin: spheres must stay `table_margin` above `table_height` (m).
       goal_exempt_radius: points within this distance (m) of the bottleneck are not collision-
         checked: there the gripper is meant to be close to the object (pre-grasp).
+      approach_m: every trajectory ends with a straight approach of this length (m) along the
+        bottleneck's approach axis (EEF +z), orientation fixed: the planner aims at the pre-grasp
+        pose `approach_m` back along that axis. A collision-free planner (CuRobo in the paper) can
+        only reach a grasp pose with the fingers around the object that way; without it the
+        trajectories cross the collision-exempt zone from every side (measured on mug: motion
+        directions within 1.5 cm of the bottleneck as spread out as far away), which leaves the
+        policy's last centimetres ambiguous. 0 plans to the bottleneck itself.
       bow_max: largest lateral bow (m) of the random initialisations.
       num_anchors: anchors S_ap per trajectory, uniform in arc length (endpoints excluded).
       vrf_perturb_deg: largest random rotation (deg) added after view re-focus.
@@ -61,6 +68,7 @@ class ATGConfig:
     table_height: float = 0.0
     table_margin: float = 0.005
     goal_exempt_radius: float = 0.03
+    approach_m: float = 0.03
     bow_max: float = 0.2
     num_anchors: int = 8
     vrf_perturb_deg: float = 5.0

@@ -359,8 +359,15 @@ def generate_trajectories(
     curve_spec = spec._replace(plan=True)
     T_ec = jnp.asarray(default_T_eef_cam() if T_eef_cam is None else T_eef_cam, jnp.float32)
     target = jnp.asarray(task.object_center, jnp.float32)
-    goal = jnp.asarray(task.bottleneck, jnp.float32)
-    goal_np = np.asarray(task.bottleneck, np.float32)[4:7]
+    bottleneck = np.asarray(task.bottleneck, np.float64)
+    goal_np = bottleneck[4:7].astype(np.float32)
+    if cfg.approach_m < 0:
+        raise ConfigError(f"atg.approach_m={cfg.approach_m} must be >= 0 (metres)")
+    # the planner aims at the pre-grasp pose; the straight approach is appended after resampling
+    approach_dir = np.asarray(jaxlie.SO3(jnp.asarray(bottleneck[:4])).as_matrix(), np.float64)[:, 2]
+    pre_grasp = bottleneck.copy()
+    pre_grasp[4:7] -= cfg.approach_m * approach_dir
+    goal = jnp.asarray(pre_grasp, jnp.float32)
     ctx = PlanContext(
         spheres=spheres,
         T_eef_cam=T_ec,
@@ -414,9 +421,11 @@ def generate_trajectories(
     for _ in range(3):
         if not keep.any():
             break
-        counts = allocate_points(lengths, jnp.asarray(keep), cfg.num_points)
-        poses, ends = resample(curves, counts, ctx, cfg, curve_spec, cfg.num_points)
-        poses = np.asarray(poses)
+        n_app = _approach_points(np.asarray(lengths)[keep], cfg)
+        n_planned = cfg.num_points - n_app * int(keep.sum())
+        counts = allocate_points(lengths, jnp.asarray(keep), n_planned)
+        poses, ends = resample(curves, counts, ctx, cfg, curve_spec, n_planned)
+        poses, counts = _append_approach(np.asarray(poses), np.asarray(counts), bottleneck, pre_grasp, n_app)
         clear, height, active = _exact_clearance(poses, spheres, mesh_handle, goal_np, cfg)
         if not spec.plan:
             break
@@ -458,7 +467,8 @@ def generate_trajectories(
         "dropped": int(n - len(kept_idx)),
         "planner_infeasible": int(infeasible),
         "reseeded": int(reseeded),
-        "mean_path_length": float(np.mean(np.asarray(lengths)[kept_idx])),
+        "mean_path_length": float(np.mean(np.asarray(lengths)[kept_idx]) + cfg.approach_m),
+        "approach_points": int(n_app),
         "max_step_rotation_deg": float(rot_steps.max()) if rot_steps.size else 0.0,
         "max_step_length": float(step_len[same].max()) if same.any() else 0.0,
     }
@@ -467,7 +477,34 @@ def generate_trajectories(
         episode_ends=ends_np,
         starts=np.asarray(starts)[kept_idx],
         anchors=anchors,
-        lengths=np.asarray(lengths)[kept_idx],
+        lengths=np.asarray(lengths)[kept_idx] + cfg.approach_m,
     )
     return traj, stats
+
+
+def _approach_points(planned_lengths: np.ndarray, cfg: ATGConfig) -> int:
+    """Poses on each straight approach, spaced like the rest of the dataset (0 without one)."""
+    if cfg.approach_m <= 0:
+        return 0
+    total = float(np.sum(planned_lengths)) + cfg.approach_m * len(planned_lengths)
+    spacing = total / max(cfg.num_points, 1)
+    n = max(1, int(round(cfg.approach_m / max(spacing, 1e-9))))
+    # leave the planned parts at least 2 points each
+    return int(min(n, max(1, (cfg.num_points - 2 * len(planned_lengths)) // (2 * len(planned_lengths)))))
+
+
+def _append_approach(poses: np.ndarray, counts: np.ndarray, bottleneck: np.ndarray, pre_grasp: np.ndarray,
+                     n_app: int) -> tuple[np.ndarray, np.ndarray]:
+    """Appends `n_app` poses from the pre-grasp to the bottleneck (ending on it) to every trajectory."""
+    if n_app == 0:
+        return poses, counts
+    tau = (np.arange(1, n_app + 1) / n_app)[:, None]
+    seg = np.repeat(bottleneck[None], n_app, 0).astype(np.float32)
+    seg[:, 4:7] = (pre_grasp[4:7] + tau * (bottleneck[4:7] - pre_grasp[4:7])).astype(np.float32)
+    parts, start = [], 0
+    for c in counts:
+        if c > 0:
+            parts += [poses[start:start + c], seg]
+        start += c
+    return np.concatenate(parts, 0), np.where(counts > 0, counts + n_app, 0)
 

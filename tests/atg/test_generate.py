@@ -53,7 +53,7 @@ def test_op_clears_the_mesh_by_the_margin(scene, runs):
     centres = np.asarray(eef_sphere_centres(jnp.asarray(traj.poses), eef_spheres()))
     clear = handle.query(centres) - np.asarray(eef_spheres().radii)
     far = np.linalg.norm(traj.poses[:, 4:] - task.bottleneck[4:], axis=-1) > CFG.goal_exempt_radius
-    assert far.mean() > 0.9
+    assert far.mean() > 0.75  # the rest: the straight approach and the end of the plan (exempt zone)
     assert clear[far].min() >= CFG.collision_margin
     assert stats["collision_fraction"] == 0.0 and stats["margin_violation_fraction"] == 0.0
     assert np.all(centres[..., 2] - np.asarray(eef_spheres().radii) >= CFG.table_height)
@@ -106,3 +106,35 @@ def test_same_key_same_trajectories(scene, runs):
     traj, _ = generate_trajectories(jax.random.key(0), task, sdf, handle, CFG)
     np.testing.assert_array_equal(traj.poses, runs["op"][0].poses)
     np.testing.assert_array_equal(traj.episode_ends, runs["op"][0].episode_ends)
+
+
+def test_every_trajectory_ends_with_the_straight_approach(scene, runs):
+    """The last `approach_points` poses descend the bottleneck's approach axis (EEF +z) from the
+    pre-grasp pose `approach_m` back, orientation fixed, ending exactly on the bottleneck."""
+    task, _, _ = scene
+    traj, stats = runs["op"]
+    n_app = stats["approach_points"]
+    assert n_app >= 2
+    g = np.asarray(task.bottleneck, np.float64)
+    z = np.asarray(jaxlie.SO3(jnp.asarray(g[:4])).as_matrix())[:, 2]
+    starts = np.concatenate([[0], traj.episode_ends[:-1]])
+    for s, e in zip(starts, traj.episode_ends):
+        ep = traj.poses[s:e].astype(np.float64)
+        seg = ep[-(n_app + 1):]  # the plan's last pose (the pre-grasp) and the approach
+        off = seg[:, 4:7] - g[4:7]
+        along = off @ z
+        np.testing.assert_allclose(off - along[:, None] * z, 0.0, atol=1e-5)  # on the axis
+        np.testing.assert_allclose(along[0], -CFG.approach_m, atol=1e-4)  # starts at the pre-grasp
+        assert np.all(np.diff(along) > 0) and abs(along[-1]) < 1e-6  # moves forward, ends on it
+        dots = np.abs(seg[:, :4] @ g[:4])
+        np.testing.assert_allclose(dots, 1.0, atol=1e-5)  # the bottleneck orientation throughout
+    assert len(traj.poses) == CFG.num_points
+
+
+def test_no_approach_plans_to_the_bottleneck(scene):
+    task, handle, sdf = scene
+    cfg = dataclasses.replace(CFG, approach_m=0.0, num_trajectories=3, num_points=120)
+    traj, stats = generate_trajectories(jax.random.key(1), task, sdf, handle, cfg)
+    assert stats["approach_points"] == 0 and len(traj.poses) == 120
+    np.testing.assert_allclose(traj.poses[traj.episode_ends - 1], np.broadcast_to(task.bottleneck, (len(traj.episode_ends), 7)),
+                               atol=1e-6)
