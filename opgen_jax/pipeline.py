@@ -6,6 +6,7 @@ import dataclasses
 import datetime as _dt
 import hashlib
 import json
+import shutil
 import time
 import zlib
 from collections.abc import Callable, Sequence
@@ -137,9 +138,21 @@ def _remove_stale_temporaries(root: Path, outputs: Sequence[str]) -> None:
                 shutil.rmtree(stale, ignore_errors=True) if stale.is_dir() else stale.unlink(missing_ok=True)
 
 
+def _recorded_key(path: Path) -> str | None:
+    try:
+        return json.loads(path.read_text()).get("key")
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
 def run_stage(run: RunDir, stage: str, key: str, outputs: Sequence[str], fn: Callable[[], object],
-              *, log: Callable[[str], None] = print) -> bool:
+              *, log: Callable[[str], None] = print, resumable: Sequence[str] = ()) -> bool:
     """Runs `fn` unless the cached output for `key` is complete; records its time.
+
+    Args:
+      resumable: folders holding the stage's partial state (training checkpoints): `fn` resumes
+        from them after a kill under the same key, and they are cleared first when the last
+        attempt or the finished stage had another key (a changed option trains afresh).
 
     Returns:
       True when the stage ran, False when it was reused.
@@ -149,6 +162,13 @@ def run_stage(run: RunDir, stage: str, key: str, outputs: Sequence[str], fn: Cal
         return False
     log(f"[{stage}] running")
     _remove_stale_temporaries(run.root, outputs)
+    started = run.root / ".stages" / f"{stage}.started.json"
+    prev = _recorded_key(started) if started.exists() else _recorded_key(run.marker(stage))
+    if resumable and prev is not None and prev != key:
+        for r in resumable:
+            shutil.rmtree(run.root / r, ignore_errors=True)
+        log(f"[{stage}] cleared {', '.join(resumable)}: they belonged to another configuration")
+    write_json({"key": key}, started)
     t0 = time.perf_counter()
     fn()
     dt = time.perf_counter() - t0
@@ -458,7 +478,8 @@ class Pipeline:
                 raise ConfigError(f"dataset={self.cfg.dataset}: no such file or folder")
         else:
             self.dataset()
-        run_stage(self.run, "policy", self.keys["policy"], ["policy/metrics.json"], self._policy, log=self.log)
+        run_stage(self.run, "policy", self.keys["policy"], ["policy/metrics.json"], self._policy, log=self.log,
+                  resumable=["policy"])
 
     def _policy(self) -> None:
         from opgen_jax.policy import train_policy

@@ -124,6 +124,18 @@ def test_changed_option_reruns_only_what_depends_on_it(reference):
     opgen_run(run)  # back to the reference config for the tests below (eval reruns)
 
 
+def test_changed_policy_option_trains_afresh(reference, tmp_path):
+    """A finished policy of another config is not resumed (its checkpoints are cleared first)."""
+    ref, _, _ = reference
+    run = tmp_path / "run"
+    shutil.copytree(ref, run)
+    out = opgen_run(run, "policy.lr=0.0005")
+    assert "[dataset] reusing" in out and "[policy] running" in out
+    assert "[policy] cleared policy" in out
+    m = json.loads((run / "policy" / "metrics.json").read_text())
+    assert m["eval_steps"][-1] == 40 and json.loads((run / "policy" / "config.json").read_text())["policy"]["lr"] == 0.0005
+
+
 def _kill_when(proc, run: Path, pattern: str, timeout=900):
     """SIGKILLs `proc` as soon as something matching `pattern` exists under `run` (as kill -9)."""
     t0 = time.time()
