@@ -1,7 +1,9 @@
 """Benchmark of anchored trajectory generation (planner + anchors + VRF + SLERP + exact check).
 
 Runs the `op` variant on a synthetic box task with all-round starts; warm-up (compilation)
-excluded, median of `repeats`. Target: <= 1 s for 20k points on one H100 (paper: ~300 s).
+excluded, median of `repeats`. Also times ATG + rendering the K 64x64 wrist views with the GT
+renderer. Targets: <= 1 s for 20k points on one H100 (paper: ~300 s), rendering <= 0.5 s
+(paper: ~28 s).
 
     .venv/bin/python experiments/bench/atg_bench.py --num-points 20000
 """
@@ -21,7 +23,7 @@ import trimesh
 
 from opgen_jax.atg import ATGConfig, generate_trajectories
 from opgen_jax.collision import WarpMesh, bake_sdf
-from opgen_jax.geometry import look_at
+from opgen_jax.geometry import Cameras, look_at
 from opgen_jax.world.task import Skill, Task, Workspace
 
 
@@ -36,17 +38,20 @@ def _box_task() -> Task:
     )
 
 
-def bench_atg(num_points: int = 20000, repeats: int = 3, device: str | None = None, **overrides) -> dict:
+def bench_atg(num_points: int = 20000, repeats: int = 3, device: str | None = None, render_batch: int = 4096,
+              **overrides) -> dict:
     """Times `generate_trajectories` for `num_points` points.
 
     Args:
       num_points: K.
       repeats: timed runs after one warm-up.
       device: warp device ("cpu" / "cuda:0"), default the best available; JAX uses its default.
+      render_batch: cameras per GT render call for "ATG + rendering".
       overrides: ATGConfig fields (e.g. num_iters=100).
 
     Returns:
-      {"median_s", "times_s", "warmup_s", "sdf_bake_s", "device", "warp_device", "config", "stats"}.
+      {"median_s", "times_s", "atg_plus_render_median_s", "render_median_s", "warmup_s",
+       "sdf_bake_s", "device", "warp_device", "config", "stats"}.
     """
     task = _box_task()
     t0 = time.perf_counter()
@@ -57,15 +62,35 @@ def bench_atg(num_points: int = 20000, repeats: int = 3, device: str | None = No
     t0 = time.perf_counter()
     generate_trajectories(jax.random.key(0), task, sdf, handle, cfg)
     warm = time.perf_counter() - t0
-    times, stats = [], None
+    # ATG + rendering (issue 4): the K wrist views of the trajectories through T_eef_cam, rendered
+    # by the GT renderer into host memory (the dataset stage's path), in batches of `render_batch`.
+    from opgen_jax.augment.stage import camera_poses
+    from opgen_jax.geometry import Intrinsics
+    from opgen_jax.world.render import build_scene, render
+    from opgen_jax.world.task import default_T_eef_cam
+
+    scene = build_scene(task.mesh, device=device)
+    intr = Intrinsics.from_fov(70.0, 64, 64)
+
+    def render_all(poses):
+        cams = camera_poses(poses, default_T_eef_cam())
+        for s in range(0, len(cams), render_batch):
+            render(scene, Cameras(poses=cams[s:s + render_batch], intrinsics=intr))
+
+    render_all(np.asarray(generate_trajectories(jax.random.key(0), task, sdf, handle, cfg)[0].poses))  # warm-up
+    times, both, stats = [], [], None
     for r in range(repeats):
         t0 = time.perf_counter()
         traj, stats = generate_trajectories(jax.random.key(r + 1), task, sdf, handle, cfg)
         jax.block_until_ready(traj.poses)  # numpy already; kept for the convention
         times.append(time.perf_counter() - t0)
+        render_all(traj.poses)
+        both.append(time.perf_counter() - t0)
     return {
         "median_s": statistics.median(times),
         "times_s": times,
+        "atg_plus_render_median_s": statistics.median(both),
+        "render_median_s": statistics.median(b - a for a, b in zip(times, both)),
         "warmup_s": warm,
         "sdf_bake_s": bake_s,
         "device": jax.devices()[0].device_kind,
