@@ -511,7 +511,9 @@ class Pipeline:
         from opgen_jax import nerf
         from opgen_jax.demo import segment_object
         from opgen_jax.generation import get_generator
+        from opgen_jax.generation.metrics import psnr
         from opgen_jax.generation.stage import generation_inputs
+        from opgen_jax.geometry import Cameras
 
         demo = self.demo()
         gcfg = dataclasses.replace(self.cfg.generator, generator="scan")
@@ -522,15 +524,13 @@ class Pipeline:
         field = nerf.fit(views, self.nerf_cfg(), k_fit)
         # fidelity where it matters: the demo's own (segmented, ground-truth) frames
         idx = np.linspace(0, len(demo.images) - 1, min(16, len(demo.images))).round().astype(int)
-        from opgen_jax.geometry import Cameras
-
         rgb, _, _ = nerf.render(field, Cameras(poses=np.asarray(demo.cam_poses[idx], np.float32),
                                                 intrinsics=demo.intrinsics))
-        ref = segment_object(demo.images[idx], demo.masks[idx]).astype(np.float64)
-        mse = float(np.mean((np.asarray(nerf.to_uint8(rgb), np.float64) - ref) ** 2))
+        ref = segment_object(demo.images[idx], demo.masks[idx])
+        pooled = float(psnr(nerf.to_uint8(rgb).reshape(1, -1), ref.reshape(1, -1))[0])  # over all frames
         nerf.save_field(field, self.run.path("sim", "nerf"))
-        write_json({"n_views": len(views), "psnr_demo_frames": 10 * np.log10(255.0**2 / max(mse, 1e-12)),
-                    "n_frames": len(idx)}, self.run.path("sim", "metrics.json"))
+        write_json({"n_views": len(views), "psnr_demo_frames": pooled, "n_frames": len(idx)},
+                   self.run.path("sim", "metrics.json"))
 
     def simulator(self, demo):
         """The visual simulator named by `eval.simulator`: "gt" (warp, the true mesh) or "nerf"."""
@@ -600,15 +600,20 @@ def _file_key(path: str) -> str:
                                           f.stat().st_mtime_ns) for f in files])
 
 
-def gt_segmented_renderer(mesh, device, *, with_masks: bool = False):
-    """The ground-truth renderer, the object segmented onto the constant background."""
+def gt_segmented_renderer(mesh, device, *, with_masks: bool = False, unlit: bool = False):
+    """The ground-truth renderer, the object segmented onto the constant background.
+
+    `unlit`: colours as stored (ambient 1, no shadows), for meshes whose colours already hold the
+    shading, such as a field's radiance-coloured mesh.
+    """
     from opgen_jax.demo import segment_object
     from opgen_jax.world.render import build_scene, render
 
     scene = build_scene(mesh, device=device)
+    light = dict(ambient=1.0, shadows=False) if unlit else {}
 
     def fn(cams):
-        out = render(scene, cams)
+        out = render(scene, cams, **light)
         img = segment_object(out.rgb, out.mask)
         return (img, out.mask) if with_masks else img
 
@@ -616,19 +621,9 @@ def gt_segmented_renderer(mesh, device, *, with_masks: bool = False):
 
 
 def field_mesh_renderer(mesh, device):
-    """Renders a radiance field's extracted mesh, coloured by the field's radiance at its vertices,
-    as the field would look: unlit (ambient 1, no shadows, the radiance already holds the shading),
-    the object segmented onto the constant background like the field's own renders."""
-    from opgen_jax.demo import segment_object
-    from opgen_jax.world.render import build_scene, render
-
-    scene = build_scene(mesh, device=device)
-
-    def fn(cams):
-        out = render(scene, cams, ambient=1.0, shadows=False)
-        return segment_object(out.rgb, out.mask)
-
-    return fn
+    """Renders a radiance field's extracted, radiance-coloured mesh as the field would look:
+    unlit, the object segmented onto the constant background like the field's own renders."""
+    return gt_segmented_renderer(mesh, device, unlit=True)
 
 
 def true_collision_fraction(mesh, eef_poses: np.ndarray, *, device: str, margin: float = 0.0) -> float:

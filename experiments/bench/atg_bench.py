@@ -90,7 +90,7 @@ def bench_atg(num_points: int = 20000, repeats: int = 3, device: str | None = No
         "median_s": statistics.median(times),
         "times_s": times,
         "atg_plus_render_median_s": statistics.median(both),
-        "render_median_s": statistics.median(b - a for a, b in zip(times, both)),
+        "render_median_s": statistics.median(b - a for a, b in zip(times, both, strict=True)),
         "warmup_s": warm,
         "sdf_bake_s": bake_s,
         "device": jax.devices()[0].device_kind,

@@ -171,12 +171,18 @@ def _march(params, bits, origins, dirs, cfg: NerfConfig, jitter):
     return colour, alpha, dist, sigma, t, delta
 
 
+def _ray_chunks(origins: jax.Array, dirs: jax.Array, chunk: int) -> tuple[jax.Array, jax.Array]:
+    """`(B, 3)` rays -> `(ceil(B / chunk), chunk, 3)`, padded with harmless unit directions."""
+    pad = (-origins.shape[0]) % chunk
+    o = jnp.pad(origins, ((0, pad), (0, 0))).reshape(-1, chunk, 3)
+    d = jnp.pad(dirs, ((0, pad), (0, 0)), constant_values=1.0 / np.sqrt(3.0)).reshape(-1, chunk, 3)
+    return o, d
+
+
 @partial(jax.jit, static_argnames=("chunk",))
 def _render_flat(field: Field, origins: jax.Array, dirs: jax.Array, chunk: int):
     n = origins.shape[0]
-    pad = (-n) % chunk
-    o = jnp.pad(origins, ((0, pad), (0, 0))).reshape(-1, chunk, 3)
-    d = jnp.pad(dirs, ((0, pad), (0, 0)), constant_values=1.0 / np.sqrt(3.0)).reshape(-1, chunk, 3)
+    o, d = _ray_chunks(origins, dirs, chunk)
 
     def one(args):
         return render_rays(field.params, field.occ_bits, args[0], args[1], field.cfg)
@@ -189,9 +195,7 @@ def _render_flat(field: Field, origins: jax.Array, dirs: jax.Array, chunk: int):
 def _valid_flat(field: Field, origins: jax.Array, dirs: jax.Array, chunk: int) -> jax.Array:
     """`(B,)` bool: the ray meets an occupied cell (the only rays the network can colour)."""
     n = origins.shape[0]
-    pad = (-n) % chunk
-    o = jnp.pad(origins, ((0, pad), (0, 0))).reshape(-1, chunk, 3)
-    d = jnp.pad(dirs, ((0, pad), (0, 0)), constant_values=1.0 / np.sqrt(3.0)).reshape(-1, chunk, 3)
+    o, d = _ray_chunks(origins, dirs, chunk)
 
     def one(args):
         return sample_along_rays(field.occ_bits, args[0], args[1], field.cfg, None)[2]

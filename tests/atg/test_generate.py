@@ -118,7 +118,7 @@ def test_every_trajectory_ends_with_the_straight_approach(scene, runs):
     g = np.asarray(task.bottleneck, np.float64)
     z = np.asarray(jaxlie.SO3(jnp.asarray(g[:4])).as_matrix())[:, 2]
     starts = np.concatenate([[0], traj.episode_ends[:-1]])
-    for s, e in zip(starts, traj.episode_ends):
+    for s, e in zip(starts, traj.episode_ends, strict=True):
         ep = traj.poses[s:e].astype(np.float64)
         seg = ep[-(n_app + 1):]  # the plan's last pose (the pre-grasp) and the approach
         off = seg[:, 4:7] - g[4:7]

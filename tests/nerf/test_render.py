@@ -105,6 +105,6 @@ def test_skipping_empty_rays_changes_nothing():
     dense = [np.asarray(x) for x in render(field, cams, chunk=256, skip_empty=False)]
     alpha = dense[2]
     assert 0.05 < (alpha > 1e-4).mean() < 0.7  # the test has rays of both kinds
-    for a, b in zip(fast, dense):
+    for a, b in zip(fast, dense, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-6)
     assert np.allclose(fast[0][alpha == 0], [0.1, 0.2, 0.3])  # empty rays are the background
