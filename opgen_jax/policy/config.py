@@ -21,6 +21,8 @@ class PolicyConfig:
     Attributes:
       image_size: side of the square input images (64).
       crop_size: random crop in training, centre crop at evaluation (about 90% of the image).
+      colour_jitter: strength s of the photometric training augmentation (brightness, colour
+        cast, saturation, gamma; `data.colour_jitter`); 0 turns it off.
       resnet_width: channels of ResNet18's first stage (64 = the standard ResNet18, 512 features).
       down_dims: channels of the ConditionalUnet1D levels.
       kernel_size: 1-D convolution kernel of the U-Net.
@@ -48,6 +50,7 @@ class PolicyConfig:
 
     image_size: int = 64
     crop_size: int = 58
+    colour_jitter: float = 0.0
     resnet_width: int = 64
     down_dims: tuple[int, ...] = (256, 512, 1024)
     kernel_size: int = 5
@@ -92,6 +95,8 @@ class PolicyConfig:
 
         if not 0 < self.crop_size <= self.image_size:
             bad("crop_size", f"must be in (0, image_size={self.image_size}]")
+        if not 0.0 <= self.colour_jitter < 1.0:
+            bad("colour_jitter", "must be in [0, 1) (0 = off; 0.3 is a strong jitter)")
         if self.resnet_width <= 0:
             bad("resnet_width", "must be positive (64 = standard ResNet18)")
         if not self.down_dims or any(d % self.n_groups for d in self.down_dims):

@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["Normalizer", "to_unit_range", "random_crop", "center_crop"]
+__all__ = ["Normalizer", "to_unit_range", "random_crop", "center_crop", "colour_jitter"]
 
 
 @flax.struct.dataclass
@@ -59,3 +59,27 @@ def center_crop(img, size: int):
     y = (img.shape[0] - size) // 2
     x = (img.shape[1] - size) // 2
     return img[y:y + size, x:x + size]
+
+
+def colour_jitter(img, key, strength: float):
+    """One float image (H, W, 3) in [0, 1] -> the same scene under a random change of appearance.
+
+    Brightness gain in [1 - s, 1 + s], a per-channel gain in [1 - s/2, 1 + s/2] (colour cast),
+    saturation in [1 - s, 1 + s] (blend with the pixel's grey) and a gamma of exp(U(-s/2, s/2)),
+    s = `strength`. Every factor maps black to black, so the segmented background stays exactly
+    the constant the simulator shows. Why: the augmented views come from a generated model whose
+    colours and shading differ from the real object's (measured on `mug`: the policy closed the
+    gripper 2-3.5 cm out on 55 % of simulator views and 3 % of the training views at the same
+    poses); photometric jitter in the spirit of UMI's ColorJitter (Chi et al. 2024) makes the
+    policy lean on shape rather than the generator's exact colours.
+    """
+    kb, kc, ks, kg = jax.random.split(key, 4)
+    s = jnp.float32(strength)
+    bright = jax.random.uniform(kb, (), minval=1.0 - s, maxval=1.0 + s)
+    cast = jax.random.uniform(kc, (3,), minval=1.0 - s / 2, maxval=1.0 + s / 2)
+    sat = jax.random.uniform(ks, (), minval=1.0 - s, maxval=1.0 + s)
+    gamma = jnp.exp(jax.random.uniform(kg, (), minval=-s / 2, maxval=s / 2))
+    grey = jnp.mean(img, axis=-1, keepdims=True)
+    out = grey + sat * (img - grey)
+    out = jnp.clip(out * bright * cast, 0.0, 1.0)
+    return out ** gamma

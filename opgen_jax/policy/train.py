@@ -21,7 +21,7 @@ from opgen_jax.augment.dataset import AugmentedDataset, load_dataset
 from opgen_jax.errors import CheckpointError, ConfigError, DatasetError
 from opgen_jax.io import write_json
 from opgen_jax.policy.config import PolicyConfig
-from opgen_jax.policy.data import Normalizer, center_crop, random_crop, to_unit_range
+from opgen_jax.policy.data import Normalizer, center_crop, colour_jitter, random_crop, to_unit_range
 from opgen_jax.policy.diffusion import NoiseSchedule, ema_decay, q_sample
 from opgen_jax.policy.model import make_net
 
@@ -253,7 +253,13 @@ class Trainer:
             img = jax.vmap(random_crop, in_axes=(0, 0, None))(img_u8, jax.random.split(k_crop, b), cfg.crop_size)
         else:
             img = jax.vmap(center_crop, in_axes=(0, None))(img_u8, cfg.crop_size)
-        img = to_unit_range(img)
+        if train and cfg.colour_jitter > 0:
+            img01 = img.astype(jnp.float32) / 255.0
+            img = jax.vmap(colour_jitter, in_axes=(0, 0, None))(img01, jax.random.split(jax.random.fold_in(key, 3), b),
+                                                                     cfg.colour_jitter)
+            img = img * 2.0 - 1.0
+        else:
+            img = to_unit_range(img)
         noise = jax.random.normal(k_noise, act.shape, jnp.float32)
         t = jax.random.randint(k_t, (b,), 0, cfg.num_train_timesteps)
         noisy = q_sample(self.schedule, act, noise, t)

@@ -10,7 +10,7 @@ import pytest
 
 from opgen_jax.errors import ConfigError
 from opgen_jax.policy import PolicyConfig
-from opgen_jax.policy.data import Normalizer, center_crop, random_crop, to_unit_range
+from opgen_jax.policy.data import Normalizer, center_crop, colour_jitter, random_crop, to_unit_range
 from opgen_jax.policy.diffusion import (
     NoiseSchedule,
     ddim_timesteps,
@@ -93,6 +93,26 @@ def test_crops_and_scaling():
     np.testing.assert_allclose(u, [-1.0, 1.0])
 
 
+def test_colour_jitter_keeps_black_and_range():
+    rng = np.random.default_rng(0)
+    img = jnp.asarray(rng.uniform(0, 1, (16, 16, 3)), jnp.float32).at[:8].set(0.0)  # top: background
+    np.testing.assert_allclose(colour_jitter(img, jax.random.PRNGKey(0), 0.0), img, atol=1e-6)
+    outs = [np.asarray(colour_jitter(img, jax.random.PRNGKey(s), 0.3)) for s in range(8)]
+    for o in outs:
+        assert o.shape == img.shape and o.min() >= 0.0 and o.max() <= 1.0
+        np.testing.assert_array_equal(o[:8], 0.0)  # the segmented background stays exactly black
+    np.testing.assert_array_equal(outs[0], np.asarray(colour_jitter(img, jax.random.PRNGKey(0), 0.3)))
+    # a real change of appearance, bounded by the strength: mean |change| of the object pixels
+    change = [np.abs(o[8:] - np.asarray(img[8:])).mean() for o in outs]
+    assert 0.02 < np.mean(change) < 0.3, change
+    # brightness alone (a grey image has no saturation or cast effect beyond the gain): within
+    # the gain bounds before the gamma, so the mean stays within (0.5 * 0.7 * 0.85) ** 1.16 .. 1
+    grey = jnp.full((4, 4, 3), 0.5, jnp.float32)
+    for s in range(8):
+        m = float(colour_jitter(grey, jax.random.PRNGKey(s), 0.3).mean())
+        assert (0.5 * 0.7 * 0.85) ** 1.17 <= m <= min(1.0, (0.5 * 1.3 * 1.15) ** (1 / 1.17))
+
+
 def test_default_network_shapes_and_groupnorm():
     cfg = PolicyConfig()  # the paper's sizes; eval_shape only (no compile)
     net = make_net(cfg)
@@ -152,6 +172,8 @@ def test_config_validation():
         PolicyConfig(down_dims=(30, 64))
     with pytest.raises(ConfigError, match="policy.crop_size"):
         PolicyConfig(crop_size=80)
+    with pytest.raises(ConfigError, match="policy.colour_jitter"):
+        PolicyConfig(colour_jitter=1.5)
     with pytest.raises(ConfigError, match="unknown policy option"):
         PolicyConfig.from_dict({"lr": 1e-4, "learning_rate": 1})
     assert PolicyConfig.from_dict(PolicyConfig().to_dict()) == PolicyConfig()

@@ -1,5 +1,6 @@
 """Training on a synthetic dataset: it learns, resumes exactly, and round-trips through Policy.load."""
 
+import dataclasses
 import json
 
 import jax
@@ -41,6 +42,18 @@ def test_metrics_written(trained):
     assert metrics["num_train"] + metrics["num_val"] == 96 and metrics["num_val"] % 8 == 0
     on_disk = json.loads((root / "policy" / "metrics.json").read_text())
     assert on_disk["val_loss"] == metrics["val_loss"]
+
+
+def test_colour_jitter_changes_training_not_evaluation(tmp_path, trained):
+    """With jitter the same seed trains to other weights (the augmentation is applied); without it
+    the random stream is the one it always was (the same weights as the shared run)."""
+    root, cfg, metrics = trained
+    again = train_policy(root / "dataset.zarr", tmp_path / "plain", cfg, jax.random.PRNGKey(7), progress=False)
+    assert again["val_loss"] == metrics["val_loss"]
+    jit = train_policy(root / "dataset.zarr", tmp_path / "jitter", dataclasses.replace(cfg, colour_jitter=0.3),
+                       jax.random.PRNGKey(7), progress=False)
+    assert jit["train_loss"] != metrics["train_loss"]
+    assert np.all(np.isfinite(jit["val_loss"]))
 
 
 @pytest.mark.slow
