@@ -27,8 +27,14 @@ for m in ${METHODS:-op_gen no_aug}; do
     run_dir="$RUNS/mug-$m" 2>&1 | tr '\r' '\n' | grep -v -E '^\s*$' | tail -n 400 >> "$OUTD/run-$m.log"
   echo "[paper_mug] $m exit ${PIPESTATUS[0]}"
 done
-python -m opgen_jax.cli table "$RUNS" >> "$OUTD/table.log" 2>&1 || true
-# the small outputs come back (the dataset and checkpoints stay on the machine)
-(cd "$RUNS" && find . \( -name '*.json' -o -name '*.md' -o -name '*.png' -o -name '*.yaml' -o -name '*.mp4' \) \
-   -size -8M -not -path '*/checkpoints/*' -not -path '*.zarr/*' -print0 | xargs -0 -r cp --parents -t "$OUTD")
+python -m opgen_jax.cli table "$RUNS" >> "$RUNS/table.log" 2>&1 || true
+# What comes back from the device is at most 8 files, 2 folders down (../shared/DEVICE.md): the
+# per-method summaries flat, everything else small in one archive (datasets, checkpoints stay).
+for m in ${METHODS:-op_gen no_aug}; do
+  for f in eval/results.json timings.json; do
+    [ -f "$RUNS/mug-$m/$f" ] && cp "$RUNS/mug-$m/$f" "$OUTD/$m-$(basename "$f")"
+  done
+done
+(cd "$RUNS" && find . \( -name '*.json' -o -name '*.md' -o -name '*.log' -o -name '*.png' -o -name '*.yaml' -o -name '*.mp4' \) \
+   -size -8M -not -path '*/checkpoints/*' -not -path '*.zarr/*' -print0 | tar czf "$OUTD/small_outputs.tgz" --null -T -)
 tail -n 30 "$OUTD"/run-*.log
