@@ -5,10 +5,13 @@ from __future__ import annotations
 import dataclasses
 from typing import Optional
 
-__all__ = ["EvalConfig", "PhysicsConfig", "SIMULATORS", "START_SETS"]
+from opgen_jax.errors import ConfigError
+
+__all__ = ["EvalConfig", "PhysicsConfig", "PHYSICS_BACKENDS", "SIMULATORS", "START_SETS", "physics_backend"]
 
 SIMULATORS = ("gt", "nerf")
 START_SETS = ("narrow", "omni")
+PHYSICS_BACKENDS = ("auto", "mujoco", "mjx")
 
 
 @dataclasses.dataclass
@@ -28,6 +31,10 @@ class PhysicsConfig:
         scaled down).
       object_density: density of the object's primitives, kg/m^3 (real objects are partly hollow).
       trash_density: density of the trash ball, kg/m^3 (crumpled paper).
+      backend: "mujoco" (serial CPU MuJoCo; the default), "mjx" (batched MJX,
+        `physics_mjx.check_skill_mjx`; EXPERIMENTAL: its full replay has not yet been checked
+        against MuJoCo's, see tests/evaluate/test_physics_mjx.py) or "auto" (mjx when JAX's
+        default backend is a GPU, else mujoco).
     """
 
     enabled: bool = True
@@ -38,6 +45,22 @@ class PhysicsConfig:
     friction: float = 1.5
     object_density: float = 250.0
     trash_density: float = 100.0
+    backend: str = "mujoco"
+
+
+def physics_backend(cfg: PhysicsConfig) -> str:
+    """The physics backend that `cfg.backend` selects: "mujoco" or "mjx".
+
+    Raises:
+      ConfigError: an unknown `eval.physics.backend`.
+    """
+    if cfg.backend not in PHYSICS_BACKENDS:
+        raise ConfigError(f"eval.physics.backend={cfg.backend!r} is unknown; use one of {PHYSICS_BACKENDS}")
+    if cfg.backend != "auto":
+        return cfg.backend
+    import jax
+
+    return "mjx" if jax.default_backend() == "gpu" else "mujoco"
 
 
 @dataclasses.dataclass

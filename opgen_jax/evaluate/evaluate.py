@@ -8,7 +8,7 @@ import jax
 import numpy as np
 
 from opgen_jax.errors import ConfigError
-from opgen_jax.evaluate.config import SIMULATORS, START_SETS, EvalConfig
+from opgen_jax.evaluate.config import SIMULATORS, START_SETS, EvalConfig, physics_backend
 from opgen_jax.evaluate.metrics import summarize
 from opgen_jax.evaluate.physics import PhysicsScene, check_skill
 from opgen_jax.evaluate.rollout import CollisionChecker, PolicyFn, RolloutResult, rollout
@@ -90,6 +90,9 @@ def evaluate_policy(
     """
     if cfg.simulator not in SIMULATORS:
         raise ConfigError(f"eval.simulator={cfg.simulator!r} is unknown; use one of {SIMULATORS}")
+    check = check_skill
+    if cfg.physics.enabled and physics_backend(cfg.physics) == "mjx":
+        from opgen_jax.evaluate.physics_mjx import check_skill_mjx as check
     t_all = time.perf_counter()
     timings: dict = {}
     if simulator is None:
@@ -120,7 +123,7 @@ def evaluate_policy(
             physical = np.zeros(len(res.success), bool)
             idx = np.nonzero(res.closed)[0]  # only a close command starts the skill
             if len(idx):
-                ok, _, t_phys = check_skill(task, res.final_poses[idx], cfg.physics, fps=cfg.fps, scene=scene)
+                ok, _, t_phys = check(task, res.final_poses[idx], cfg.physics, fps=cfg.fps, scene=scene)
                 physical[idx] = ok
         summary = summarize(res, physical)
         summary["per_rollout"] = {
