@@ -16,6 +16,7 @@ import numpy as np
 
 from opgen_jax.config import OpgenConfig
 from opgen_jax.errors import ConfigError
+from opgen_jax.evaluate.config import SIMULATORS, physics_backend
 from opgen_jax.io import atomic_path, write_json
 
 __all__ = [
@@ -273,6 +274,9 @@ class Pipeline:
         self.spec = method_spec(cfg.method)
         if cfg.augment.renderer not in AUGMENT_RENDERERS:
             raise ConfigError(f"unknown augment.renderer '{cfg.augment.renderer}'; valid: {', '.join(AUGMENT_RENDERERS)}")
+        if cfg.eval.simulator not in SIMULATORS:
+            raise ConfigError(f"eval.simulator={cfg.eval.simulator!r} is unknown; use one of {SIMULATORS}")
+        physics_backend(cfg.eval.physics)  # an unknown eval.physics.backend fails here, not after training
         self._task = None
         k_task = config_key(cfg.task, cfg.seed)
         k_demo = config_key(k_task, cfg.demo)

@@ -46,6 +46,19 @@ def test_user_errors_are_one_line_exit_2(args, needle, tmp_path):
     assert len([ln for ln in r.stderr.splitlines() if ln.startswith("opgen: error")]) == 1
 
 
+@pytest.mark.parametrize("option, needle", [
+    ("eval.physics.backend=bullet", "eval.physics.backend='bullet'"),
+    ("eval.simulator=unity", "eval.simulator='unity'"),
+    ("augment.renderer=nope", "augment.renderer 'nope'"),
+])
+def test_run_rejects_bad_options_before_any_stage(option, needle, tmp_path):
+    run = tmp_path / "r"
+    r = opgen("run", "preset=smoke", "device=cpu", option, f"run_dir={run}")
+    assert r.returncode == 2 and needle in r.stderr, r.stderr[-2000:]
+    assert "Traceback" not in r.stderr
+    assert not (run / "demo").exists()  # no stage ran
+
+
 def test_help_lists_commands():
     r = opgen("--help")
     assert r.returncode == 0 and "demo" in r.stdout
