@@ -610,16 +610,17 @@ def gt_segmented_renderer(mesh, device, *, with_masks: bool = False, unlit: bool
     `unlit`: colours as stored (ambient 1, no shadows), for meshes whose colours already hold the
     shading, such as a field's radiance-coloured mesh.
     """
-    from opgen_jax.demo import segment_object
-    from opgen_jax.world.render import build_scene, render
+    from opgen_jax.demo import SEGMENT_BACKGROUND, segment_object
+    from opgen_jax.world.render import build_scene, render, render_segmented
 
     scene = build_scene(mesh, device=device)
     light = dict(ambient=1.0, shadows=False) if unlit else {}
 
     def fn(cams):
+        if not with_masks:  # composed on the device; only the images come back (the dataset's path)
+            return render_segmented(scene, cams, fill=SEGMENT_BACKGROUND, **light)
         out = render(scene, cams, **light)
-        img = segment_object(out.rgb, out.mask)
-        return (img, out.mask) if with_masks else img
+        return segment_object(out.rgb, out.mask, SEGMENT_BACKGROUND), out.mask
 
     return fn
 

@@ -23,7 +23,7 @@ import trimesh
 
 from opgen_jax.atg import ATGConfig, generate_trajectories
 from opgen_jax.collision import WarpMesh, bake_sdf
-from opgen_jax.geometry import Cameras, look_at
+from opgen_jax.geometry import look_at
 from opgen_jax.world.task import Skill, Task, Workspace
 
 
@@ -63,19 +63,19 @@ def bench_atg(num_points: int = 20000, repeats: int = 3, device: str | None = No
     generate_trajectories(jax.random.key(0), task, sdf, handle, cfg)
     warm = time.perf_counter() - t0
     # ATG + rendering (issue 4): the K wrist views of the trajectories through T_eef_cam, rendered
-    # by the GT renderer into host memory (the dataset stage's path), in batches of `render_batch`.
-    from opgen_jax.augment.stage import camera_poses
+    # by the GT renderer, segmented, into host memory in batches of `render_batch`: the dataset
+    # stage's path (`render_in_batches` with the `augment.renderer=gt` render_fn).
+    from opgen_jax.augment.stage import camera_poses, render_in_batches
     from opgen_jax.geometry import Intrinsics
-    from opgen_jax.world.render import build_scene, render
+    from opgen_jax.pipeline import gt_segmented_renderer
     from opgen_jax.world.task import default_T_eef_cam
 
-    scene = build_scene(task.mesh, device=device)
+    render_fn = gt_segmented_renderer(task.mesh, handle.device)
     intr = Intrinsics.from_fov(70.0, 64, 64)
 
     def render_all(poses):
         cams = camera_poses(poses, default_T_eef_cam())
-        for s in range(0, len(cams), render_batch):
-            render(scene, Cameras(poses=cams[s:s + render_batch], intrinsics=intr))
+        return render_in_batches(render_fn, cams, intr, render_batch, progress=False)
 
     render_all(np.asarray(generate_trajectories(jax.random.key(0), task, sdf, handle, cfg)[0].poses))  # warm-up
     times, both, stats = [], [], None

@@ -1,7 +1,8 @@
 """Benchmark of the GT renderer: N cameras of 64x64 on a ~20k-triangle textured object, in one call.
 
 Runs `opgen_jax.world.render.bench_render` (warm-up excluded, median of repeats) and prints the device
-and rays/s for host outputs (`render`, numpy) and device outputs (`render_warp`).
+and rays/s for host outputs (`render`, numpy), the segmented rgb alone (`render_segmented`, numpy: the
+dataset stage's path) and device outputs (`render_warp`).
 Takes ~1 min on a 2-core CPU with the defaults; a second or so on a GPU.
 
     python experiments/bench/render_bench.py --cameras 1000 [--repeats 5] [--device cpu|cuda:0]
@@ -31,6 +32,8 @@ def main() -> None:
         f"{res['n_cameras']} cameras x {res['size']}x{res['size']} = {res['rays']} rays\n"
         f"  render (numpy out):  median {res['host_median_s'] * 1e3:.1f} ms  "
         f"{res['host_rays_per_s'] / 1e6:.2f} Mrays/s  {res['n_cameras'] / res['host_median_s']:.0f} images/s\n"
+        f"  render_segmented (numpy rgb): median {res['segmented_median_s'] * 1e3:.1f} ms  "
+        f"{res['segmented_rays_per_s'] / 1e6:.2f} Mrays/s  {res['n_cameras'] / res['segmented_median_s']:.0f} images/s\n"
         f"  render_warp (device): median {res['device_median_s'] * 1e3:.1f} ms  "
         f"{res['device_rays_per_s'] / 1e6:.2f} Mrays/s  {res['n_cameras'] / res['device_median_s']:.0f} images/s"
     )

@@ -19,7 +19,9 @@ __all__ = [
     "upload_scene",
     "upload_cameras",
     "allocate_outputs",
+    "allocate_segmented",
     "launch_render",
+    "copy_to_host",
     "to_numpy",
     "to_jax",
     "synchronize",
@@ -129,6 +131,13 @@ def allocate_outputs(n_rays: int, device: str) -> tuple[wp.array, wp.array, wp.a
     return rgb, depth, ids
 
 
+def allocate_segmented(n_rays: int, device: str) -> tuple[wp.array, wp.array, wp.array]:
+    """Outputs of a segmented launch: `rgb (n, 3) uint8`; depth and ids are 1-element placeholders
+    (a segmented launch writes neither)."""
+    rgb = wp.empty((n_rays, 3), dtype=wp.uint8, device=device)
+    return rgb, wp.empty(1, dtype=wp.float32, device=device), wp.empty(1, dtype=wp.int32, device=device)
+
+
 @wp.func
 def _texel(texels: wp.array(dtype=wp.vec3), offset: int, w: int, h: int, x: int, y: int) -> wp.vec3:
     # Wrap addressing; the double modulo keeps negative indices positive whatever `%` rounds to.
@@ -201,6 +210,8 @@ def _render_kernel(
     shadows: int,
     eps: float,
     max_t: float,
+    segment: int,
+    fill: wp.vec3i,
     out_rgb: wp.array2d(dtype=wp.uint8),
     out_depth: wp.array(dtype=wp.float32),
     out_id: wp.array(dtype=wp.int32),
@@ -227,13 +238,23 @@ def _render_kernel(
                 t_best = tt
                 kind = int(HIT_TABLE)
 
-    albedo = background
-    n = wp.vec3(0.0, 0.0, 1.0)
     q = wp.mesh_query_ray(mesh_id, o, d, t_best)
     if q.result:
         t_best = q.t
+        kind = face_obj[q.face]
+    # Segmented launch: only the target's pixels are shaded (no shadow ray elsewhere); the rest get
+    # `fill`, and neither depth nor ids are written.
+    if segment != 0 and kind != 0:
+        out_rgb[out_first + tid, 0] = wp.uint8(fill[0])
+        out_rgb[out_first + tid, 1] = wp.uint8(fill[1])
+        out_rgb[out_first + tid, 2] = wp.uint8(fill[2])
+        return
+
+    albedo = background
+    n = wp.vec3(0.0, 0.0, 1.0)
+    depth = 0.0
+    if q.result:
         f = q.face
-        kind = face_obj[f]
         # warp's barycentrics: u weights the face's first vertex, v the second, 1-u-v the third.
         b0 = q.u
         b1 = q.v
@@ -249,11 +270,9 @@ def _render_kernel(
         xt = o + t_best * d
         albedo = _table_albedo(xt[0], xt[1])
 
-    if kind == HIT_NONE:
-        out_depth[out_first + tid] = 0.0
-        c = background
-    else:
-        out_depth[out_first + tid] = t_best
+    c = background
+    if kind != HIT_NONE:
+        depth = t_best
         # Two-sided: face the normal towards the viewer so open (non-watertight) meshes shade right.
         if wp.dot(n, d) > 0.0:
             n = -n
@@ -263,7 +282,9 @@ def _render_kernel(
             if wp.mesh_query_ray_anyhit(mesh_id, start, light, max_t):
                 ndl = 0.0
         c = albedo * (ambient + (1.0 - ambient) * ndl)
-    out_id[out_first + tid] = kind
+    if segment == 0:
+        out_depth[out_first + tid] = depth
+        out_id[out_first + tid] = kind
     out_rgb[out_first + tid, 0] = _to_u8(c[0])
     out_rgb[out_first + tid, 1] = _to_u8(c[1])
     out_rgb[out_first + tid, 2] = _to_u8(c[2])
@@ -284,6 +305,7 @@ def launch_render(
     shadows: bool,
     eps: float,
     outputs: tuple[wp.array, wp.array, wp.array],
+    fill: tuple[int, int, int] | None = None,
 ) -> None:
     """Renders cameras `[cam_first, cam_first + n_cams)` in one launch of `n_cams * H * W` threads.
 
@@ -299,7 +321,9 @@ def launch_render(
       table_half: half side of the table square, or None for no table.
       shadows: cast one shadow ray per lit hit (the object shadows itself and the table).
       eps: shadow-ray offset along the normal (metres).
-      outputs: `(rgb, depth, ids)` from `allocate_outputs`.
+      outputs: `(rgb, depth, ids)` from `allocate_outputs`, or from `allocate_segmented` with `fill`.
+      fill: segmented launch: every pixel but the target's (object id 0) gets this uint8 RGB, and
+        depth and ids are not written; None renders everything.
     """
     fx, fy, cx, cy, W, H = intrinsics
     rgb, depth, ids = outputs
@@ -313,10 +337,19 @@ def launch_render(
             float(fx), float(fy), float(cx), float(cy), int(W), int(H),
             wp.vec3(*[float(x) for x in background]), wp.vec3(*[float(x) for x in light]), float(ambient),
             int(table_half is not None), float(table_half or 0.0), int(bool(shadows)), float(eps), 1.0e6,
+            int(fill is not None), wp.vec3i(*(fill or (0, 0, 0))),
         ],
         outputs=[rgb, depth, ids],
         device=scene.device,
     )
+
+
+def copy_to_host(dst: np.ndarray, src: wp.array, dst_offset: int, count: int) -> None:
+    """Queues a copy of the first `count` elements of the contiguous uint8 warp array `src` into the
+    flat, contiguous uint8 numpy array `dst` from element `dst_offset` (asynchronous from a CUDA
+    device: `synchronize` before reading `dst`)."""
+    host = wp.array(dst, dtype=wp.uint8, device="cpu", copy=False)
+    wp.copy(host, src, dest_offset=int(dst_offset), src_offset=0, count=int(count))
 
 
 def to_numpy(a: wp.array) -> np.ndarray:

@@ -39,6 +39,7 @@ __all__ = [
     "RenderOutput",
     "build_scene",
     "render",
+    "render_segmented",
     "render_warp",
     "bench_render",
 ]
@@ -346,6 +347,58 @@ def render(
     return RenderOutput(rgb=rgb, depth=depth, mask=ids == 0, object_id=ids)
 
 
+def _check_fill(fill) -> tuple[int, int, int]:
+    v = np.asarray(fill).reshape(-1)
+    if v.shape != (3,) or not np.all(np.isfinite(v)) or np.any(v != np.round(v)) or v.min() < 0 or v.max() > 255:
+        raise ConfigError(f"fill must be an (r, g, b) triple of integers in [0, 255], got {fill!r}")
+    return int(v[0]), int(v[1]), int(v[2])
+
+
+def render_segmented(
+    scene: Scene,
+    cameras: Cameras,
+    *,
+    fill: Sequence[int] = (0, 0, 0),
+    light_dir: Sequence[float] = DEFAULT_LIGHT_DIR,
+    ambient: float = 0.35,
+    shadows: bool = True,
+    max_rays_per_launch: int = MAX_RAYS_PER_LAUNCH,
+) -> np.ndarray:
+    """The target object segmented onto `fill`: `render`'s rgb where its mask holds, `fill` elsewhere.
+
+    Equal to `np.where(out.mask[..., None], out.rgb, fill)` for `out = render(...)` with the same
+    arguments, but composed on the device: pixels off the target (extras, table, nothing) are not
+    shaded (no shadow ray), depth and ids are not written, and only the rgb (3 B per pixel, instead
+    of `render`'s 11) is copied into the returned array, once per launch. The background colour does
+    not appear (it is never in the mask), hence no `background` argument.
+
+    Args:
+      scene: from `build_scene`.
+      cameras: `N` cameras, as for `render`.
+      fill: uint8 RGB of the pixels outside the mask (`opgen_jax.demo.SEGMENT_BACKGROUND` is black).
+      light_dir, ambient, shadows, max_rays_per_launch: as for `render`.
+
+    Returns:
+      `(N, H, W, 3)` uint8 numpy array.
+    """
+    fill = _check_fill(fill)
+    intr, N, per_launch, cam_R, cam_t, params = _launch_all(
+        scene, cameras, (0.0, 0.0, 0.0), light_dir, ambient, shadows, max_rays_per_launch
+    )
+    W, H = intr[4], intr[5]
+    rgb = np.empty((N, H, W, 3), np.uint8)
+    if N:
+        flat = rgb.reshape(-1)
+        bufs = _wr.allocate_segmented(min(N, per_launch) * H * W, scene.device)
+        for first in range(0, N, per_launch):
+            n = min(per_launch, N - first)
+            _wr.launch_render(scene._warp, cam_R, cam_t, first, n, 0, outputs=bufs, fill=fill, **params)
+            # Queued on the launch's stream: the next launch overwrites the buffer only after it.
+            _wr.copy_to_host(flat, bufs[0], first * H * W * 3, n * H * W * 3)
+        _wr.synchronize(scene.device)
+    return rgb
+
+
 def render_warp(
     scene: Scene,
     cameras: Cameras,
@@ -403,13 +456,14 @@ def _bench_object(n_subdiv: int = 5) -> trimesh.Trimesh:
 
 
 def bench_render(n_cameras: int = 1000, repeats: int = 5, device: str | None = None, size: int = 64) -> dict:
-    """Times `render` (host outputs) and `render_warp` (device outputs) on a ~20k-triangle textured object.
+    """Times `render` (host outputs), `render_segmented` (host segmented rgb, the dataset stage's path)
+    and `render_warp` (device outputs) on a ~20k-triangle textured object.
 
     Cameras look at the object from a seeded random spread of positions (radius 0.15-0.3 m, above the
     table). The first call (kernel compile, BVH warm-up) is excluded; the median of `repeats` is reported.
 
     Returns:
-      dict with device, n_cameras, size, n_faces, rays, median seconds and rays/s for both paths.
+      dict with device, n_cameras, size, n_faces, rays, median seconds and rays/s of the three paths.
     """
     import jax
 
@@ -438,12 +492,16 @@ def bench_render(n_cameras: int = 1000, repeats: int = 5, device: str | None = N
     def host():
         render(scene, cams)
 
+    def segmented():
+        render_segmented(scene, cams)
+
     def dev():
         o = render_warp(scene, cams, to_jax=False)
         _wr.synchronize(device)
         return o
 
     t_host = timed(host)
+    t_seg = timed(segmented)
     t_dev = timed(dev)
     rays = n_cameras * size * size
     mask_frac = float(render(scene, Cameras(poses=poses[:16], intrinsics=cams.intrinsics)).mask.mean())
@@ -458,9 +516,12 @@ def bench_render(n_cameras: int = 1000, repeats: int = 5, device: str | None = N
         "object_pixel_fraction": mask_frac,
         "host_median_s": float(np.median(t_host)),
         "host_rays_per_s": rays / float(np.median(t_host)),
+        "segmented_median_s": float(np.median(t_seg)),
+        "segmented_rays_per_s": rays / float(np.median(t_seg)),
         "device_median_s": float(np.median(t_dev)),
         "device_rays_per_s": rays / float(np.median(t_dev)),
         "host_times_s": t_host,
+        "segmented_times_s": t_seg,
         "device_times_s": t_dev,
     }
     return res

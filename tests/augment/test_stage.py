@@ -10,6 +10,7 @@ from opgen_jax.augment.labels import action_chunks, gripper_labels, oversampling
 from opgen_jax.augment.stage import build_dataset, camera_poses
 from opgen_jax.demo import compose_actions, segment_object
 from opgen_jax.geometry import Cameras, Intrinsics, look_at, slerp
+from opgen_jax.pipeline import gt_segmented_renderer
 from opgen_jax.world.render import build_scene, render
 from opgen_jax.world.task import default_T_eef_cam
 from tests.world.synthetic import box_task
@@ -71,20 +72,22 @@ def test_build_dataset_with_gt_renderer(tmp_path):
     intr = Intrinsics.from_fov(70.0, 32, 32)
     scene = build_scene(task.mesh, device="cpu")
 
-    def render_fn(cams):
+    def oracle(cams):  # the host-side segmentation the device-composed render_fn replaces
         out = render(scene, cams)
         return segment_object(out.rgb, out.mask)
 
     T_ec = default_T_eef_cam()
+    # The `augment.renderer=gt` render_fn (world.render.render_segmented).
     summary = build_dataset(tmp_path / "dataset.zarr", poses, ends, bottleneck=task.bottleneck, T_eef_cam=T_ec,
-                            intrinsics=intr, render_fn=render_fn, cfg=AugmentConfig(render_batch=16, oversample_fraction=0.2),
-                            progress=False)
+                            intrinsics=intr, render_fn=gt_segmented_renderer(task.mesh, "cpu"),
+                            cfg=AugmentConfig(render_batch=16, oversample_fraction=0.2), progress=False)
     ds = load_dataset(tmp_path / "dataset.zarr")
     K = len(poses)
     assert summary["num_points"] == K and ds.img.shape == (K, 32, 32, 3) and ds.action.shape == (K, 4, 7)
     np.testing.assert_array_equal(ds.episode_ends, ends)
-    direct = render_fn(Cameras(poses=jnp.asarray(camera_poses(poses[:5], T_ec)), intrinsics=intr))
-    np.testing.assert_array_equal(ds.img[:5], direct)
+    direct = oracle(Cameras(poses=jnp.asarray(camera_poses(poses, T_ec)), intrinsics=intr))
+    np.testing.assert_array_equal(ds.img, direct)
+    assert ds.img.max() > 0
     assert summary["near_mass"] == pytest.approx(0.2, rel=1e-5)
     # outside the mask the images are the constant segmentation background
     assert ds.img[0][~render(scene, Cameras(poses=jnp.asarray(camera_poses(poses[:1], T_ec)), intrinsics=intr)).mask[0]].max() == 0

@@ -13,7 +13,7 @@ from PIL import Image
 from opgen_jax.errors import AssetError, ConfigError
 from opgen_jax.geometry.cameras import Cameras, Intrinsics, pixel_rays
 from opgen_jax.geometry.se3 import look_at
-from opgen_jax.world.render import build_scene, render, render_warp
+from opgen_jax.world.render import _bench_object, build_scene, render, render_segmented, render_warp
 
 K = Intrinsics.from_fov(60, 64, 64)
 # CPU by default (CI); OPGEN_TEST_WARP_DEVICE=cuda:0 runs the same oracles on the GPU machine.
@@ -337,6 +337,65 @@ def test_batch_equals_one_by_one_and_chunking():
     wide = Intrinsics.from_fov(70, 48, 32)
     assert render(scene, Cameras(poses=cams.poses[:2], intrinsics=wide)).rgb.shape == (2, 32, 48, 3)
     assert render(scene, Cameras(poses=np.zeros((0, 7)), intrinsics=K)).rgb.shape == (0, 64, 64, 3)
+
+
+# ----------------------------------------------------------------------------------------- segmented
+
+
+def segmented_scene():
+    """Textured bumpy sphere (object 0) partly hidden behind a box (extra 1), on the table."""
+    extra = trimesh.creation.box(extents=[0.03, 0.03, 0.08])
+    extra.apply_translation([0.09, 0.0, 0.04])
+    return build_scene(_bench_object(n_subdiv=3), [extra], table=True, device=DEVICE)
+
+
+SEG_K = Intrinsics.from_fov(60, 32, 24)  # non-square, small: 7 cameras in 4 launches stay fast
+SEG_EYES = [[0.2, 0.02, 0.1], [-0.14, 0.1, 0.14], [0.04, -0.17, 0.08], [0.0, 0.01, 0.21],
+            [0.13, 0.13, 0.05], [0.07, -0.07, 0.18], [0.3, 0.0, 0.1]]
+
+
+def test_render_segmented_equals_render_masked():
+    from opgen_jax.demo import SEGMENT_BACKGROUND, segment_object
+
+    scene = segmented_scene()
+    targets = [[0, 0, 0.06]] * 6 + [[0.6, 0.0, 0.1]]  # the last camera looks away: all fill
+    cams = cams_look_at(SEG_EYES, targets, SEG_K)
+    per_launch = 2 * 32 * 24 + 5  # 2 cameras per launch: 4 launches, the last with one camera
+    for light in ({}, {"ambient": 1.0, "shadows": False}, {"light_dir": (0.0, 1.0, 0.3), "ambient": 0.1}):
+        ref = render(scene, cams, **light)
+        ids = ref.object_id
+        assert (ids == 0).sum() > 1000 and (ids == 1).sum() > 100 and (ids == -2).sum() > 1000 and (ids == -1).any()
+        for fill in ((0, 0, 0), (7, 200, 255)):
+            want = np.where(ref.mask[..., None], ref.rgb, np.asarray(fill, np.uint8))
+            for max_rays in (per_launch, 1 << 24):
+                got = render_segmented(scene, cams, fill=fill, max_rays_per_launch=max_rays, **light)
+                assert got.shape == (7, 24, 32, 3) and got.dtype == np.uint8 and got.flags.c_contiguous
+                np.testing.assert_array_equal(got, want)
+    # The default fill is the dataset's segmentation background (`segment_object`'s default).
+    ref = render(scene, cams)
+    np.testing.assert_array_equal(render_segmented(scene, cams, fill=SEGMENT_BACKGROUND), segment_object(ref.rgb, ref.mask))
+    np.testing.assert_array_equal(render_segmented(scene, cams), segment_object(ref.rgb, ref.mask))
+
+
+def test_render_segmented_edge_cases_and_errors():
+    scene = segmented_scene()
+    assert render_segmented(scene, Cameras(poses=np.zeros((0, 7)), intrinsics=SEG_K)).shape == (0, 24, 32, 3)
+    one = cams_look_at(SEG_EYES[:1], [[0, 0, 0.06]], SEG_K)
+    ref = render(scene, one)
+    np.testing.assert_array_equal(render_segmented(scene, one, max_rays_per_launch=1),
+                                  np.where(ref.mask[..., None], ref.rgb, 0))
+    for fill in ((0, 0), (0, 0, 256), (-1, 0, 0), (0.5, 0, 0), (np.nan, 0, 0)):
+        with pytest.raises(ConfigError, match="fill"):
+            render_segmented(scene, one, fill=fill)
+    with pytest.raises(ConfigError, match="light_dir"):
+        render_segmented(scene, one, light_dir=(0, 0, 0))
+    with pytest.raises(ConfigError, match="ambient"):
+        render_segmented(scene, one, ambient=1.5)
+    with pytest.raises(ValueError, match="poses"):
+        render_segmented(scene, Cameras(poses=np.zeros((2, 6)), intrinsics=SEG_K))
+    with pytest.raises(ValueError, match="intrinsics"):
+        render_segmented(scene, Cameras(poses=one.poses, intrinsics=Intrinsics(fx=-1.0, fy=1.0, cx=0.0, cy=0.0,
+                                                                                width=4, height=4)))
 
 
 # ----------------------------------------------------------------------------------------- errors
