@@ -1,7 +1,7 @@
 """`opgen bench`: every stage's benchmark, warm-up excluded, medians of repeats, device printed.
 
 The measuring functions live beside the code they measure (`world.render.bench_render`,
-`evaluate.bench.bench_rollouts`) or in `experiments/bench/` (radiance field, ATG, policy), which
+`evaluate.bench.bench_rollouts`) or in `experiments/bench/` (radiance field, ATG, policy, physics), which
 is loaded from the source checkout.
 """
 
@@ -63,12 +63,23 @@ def _eval(small: bool) -> dict:
     return bench_rollouts(n=20 if small else 200, steps=40 if small else 200)
 
 
+def _physics(small: bool) -> dict:
+    fn = _from_experiments("physics_bench", "bench_physics")
+    if small:
+        return fn(n=8, backends=("serial", "rollout"))
+    import jax
+
+    gpu = jax.default_backend() == "gpu"
+    return fn(n=200, backends=("serial", "rollout", "mjx") if gpu else ("serial", "rollout"))
+
+
 STAGES: dict[str, Callable[[bool], dict]] = {
     "render": _render,
     "nerf": _nerf,
     "atg": _atg,
     "policy": _policy,
     "eval": _eval,
+    "physics": _physics,
 }
 
 

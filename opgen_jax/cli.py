@@ -116,7 +116,7 @@ COMMANDS = {
     "train": (_cmd_train, "train the diffusion policy on <run_dir>/dataset/dataset.zarr"),
     "eval": (_cmd_eval, "closed-loop Narrow/Omni evaluation: opgen eval run_dir=<dir>"),
     "run": (_cmd_run, "the whole pipeline, demo -> report: opgen run task=mug method=op_gen preset=auto"),
-    "bench": (_cmd_bench, "benchmark the stages: opgen bench [--stage render|nerf|atg|policy|eval] [--small]"),
+    "bench": (_cmd_bench, "benchmark the stages: opgen bench [--stage render|nerf|atg|policy|eval|physics] [--small]"),
     "table": (_cmd_table, "aggregate runs into the paper's tables: opgen table <runs dir>"),
 }
 

@@ -31,10 +31,11 @@ class PhysicsConfig:
         scaled down).
       object_density: density of the object's primitives, kg/m^3 (real objects are partly hollow).
       trash_density: density of the trash ball, kg/m^3 (crumpled paper).
-      backend: "mujoco" (serial CPU MuJoCo; the default), "mjx" (batched MJX,
+      backend: "mujoco" (CPU MuJoCo, batched over threads with `mujoco.rollout`; the default), "mjx" (batched MJX,
         `physics_mjx.check_skill_mjx`; EXPERIMENTAL: its full replay has not yet been checked
         against MuJoCo's, see tests/evaluate/test_physics_mjx.py) or "auto" (mjx when JAX's
         default backend is a GPU, else mujoco).
+      threads: CPU threads of the "mujoco" backend's batched rollout (None or 0: all cores).
     """
 
     enabled: bool = True
@@ -46,6 +47,7 @@ class PhysicsConfig:
     object_density: float = 250.0
     trash_density: float = 100.0
     backend: str = "mujoco"
+    threads: Optional[int] = None  # noqa: UP045 - OmegaConf needs typing forms
 
 
 def physics_backend(cfg: PhysicsConfig) -> str:

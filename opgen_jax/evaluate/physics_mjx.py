@@ -1,5 +1,5 @@
-"""Batched physics check in MJX (MuJoCo XLA): the same replay as `physics.PhysicsScene.check`,
-vmapped over stop poses and `lax.scan`ned over control steps and substeps, for the GPU.
+"""Batched physics check in MJX (MuJoCo XLA): the same replay as `physics.PhysicsScene.check` (its
+`schedule`, `judge` and `bin_distance`), vmapped over stop poses and `lax.scan`ned over control steps and substeps, for the GPU.
 
 The model is the CPU scene's MJCF (`build_mjcf`) with one MJX-only change: MJX has no box-cylinder
 collision (its pair table lacks it, and every gripper geom is a box), so each cylinder geom becomes a
@@ -21,9 +21,8 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
-from opgen_jax.evaluate._mjcf import CLOSE_TARGET
 from opgen_jax.evaluate.config import PhysicsConfig
-from opgen_jax.evaluate.physics import PhysicsScene, skill_targets
+from opgen_jax.evaluate.physics import PhysicsScene
 from opgen_jax.world.task import Task
 
 __all__ = ["check_skill_mjx", "mjx_model"]
@@ -99,28 +98,6 @@ def _replay(mx, d0, p0, p1, ctrl, *, substeps: int, kind: str, mocap: int, body:
     return jax.vmap(one)(d0, p0, p1)
 
 
-def _schedule(scene: PhysicsScene, poses: np.ndarray):
-    """Control-step segments exactly as `PhysicsScene.check` drives them (q1 sign-flipped as `_drive`)."""
-    task, cfg, fps = scene.task, scene.cfg, scene.fps
-    grip = np.asarray(task.skill.gripper, np.float64)
-    n_settle = max(1, int(round(0.2 * fps)))
-    if task.kind == "grasp":
-        hold = float(cfg.hold_s if cfg.hold_s is not None else task.success.get("hold_s", 5.0))
-        n_end = max(1, int(round(hold * fps)))
-    else:
-        n_end = max(1, int(round(cfg.settle_s * fps)))
-    S = len(grip)
-    i0 = np.concatenate([np.zeros(n_settle, int), np.arange(S - 1), np.full(n_end, S - 1)])
-    i1 = np.concatenate([np.zeros(n_settle, int), np.arange(1, S), np.full(n_end, S - 1)])
-    g = np.concatenate([np.full(n_settle, grip[0]), grip[:-1], np.full(n_end, grip[-1])])
-    targets = np.stack([skill_targets(task, p) for p in poses])  # (M, S, 7)
-    p0, p1 = targets[:, i0], targets[:, i1].copy()
-    flip = np.sum(p0[..., :4] * p1[..., :4], -1) < 0
-    p1[..., :4][flip] *= -1.0
-    ctrl = np.where(g > 0.5, CLOSE_TARGET, 0.0)[:, None] * np.ones((1, scene.model.nu))
-    return targets, p0, p1, ctrl, n_settle, n_end
-
-
 def _initial_states(scene: PhysicsScene, targets: np.ndarray):
     qpos, mpos, mquat, ctrl = [], [], [], []
     for t in targets:
@@ -161,7 +138,7 @@ def check_skill_mjx(
     t0 = time.perf_counter()
     poses = np.asarray(stop_poses, np.float64).reshape(-1, 7)
     scene = scene or PhysicsScene(task, cfg, fps)
-    task, s, M = scene.task, scene.task.success, len(poses)
+    task, M = scene.task, len(poses)
     if M == 0:
         return np.zeros(0, bool), np.zeros(0, np.float64), time.perf_counter() - t0
     cache = getattr(scene, "_mjx_cache", None)
@@ -171,8 +148,9 @@ def check_skill_mjx(
         dx = mjx.put_data(m, mujoco.MjData(m))
         cache = scene._mjx_cache = (mx, dx)
     mx, dx = cache
-    targets, p0, p1, ctrl, n_settle, n_end = _schedule(scene, poses)
-    qpos, mpos, mquat, ctrl0 = _initial_states(scene, targets)
+    sch = scene.schedule(poses)  # the serial path's segments, gripper commands and phase lengths
+    p0, p1, ctrl, n_settle, n_end = sch.p0, sch.p1, sch.ctrl, sch.n_settle, sch.n_end
+    qpos, mpos, mquat, ctrl0 = _initial_states(scene, sch.targets)
     B = M if chunk is None else max(1, min(int(chunk), M))
     n_chunks = -(-M // B)
     pad = n_chunks * B - M
@@ -191,7 +169,7 @@ def check_skill_mjx(
             jnp.asarray(qpos[sl], fdt), jnp.asarray(mpos[sl], fdt), jnp.asarray(mquat[sl], fdt),
             jnp.asarray(ctrl0[sl], fdt))
         lo, last, pos = _replay(mx, d0, jnp.asarray(p0[sl], fdt), jnp.asarray(p1[sl], fdt),
-                                jnp.asarray(ctrl, fdt), substeps=scene._substeps, kind=kind,
+                                jnp.asarray(ctrl, fdt), substeps=sch.substeps, kind=kind,
                                 mocap=int(scene._mocap), body=int(body),
                                 drawer_q=int(scene._drawer_q if scene._drawer_q is not None else 0))
         lo_all.append(np.asarray(lo, np.float64))
@@ -199,15 +177,10 @@ def check_skill_mjx(
         pos_all.append(np.asarray(pos, np.float64))
     lo, last, pos = (np.concatenate(x)[:M] for x in (lo_all, last_all, pos_all))
     if kind == "grasp":
-        lift = float(s.get("lift_height", 0.05))
-        base = last[:, n_settle - 1]
-        vals = lo[:, -n_end:].min(1) - base
-        ok = vals >= lift
+        vals = lo[:, -n_end:].min(1) - last[:, n_settle - 1]
     elif kind == "drawer":
         vals = last[:, -1]
-        ok = vals >= float(s.get("drawer_open", 0.05))
     else:
-        lo_b, hi_b = np.asarray(s["bin_min"], np.float64), np.asarray(s["bin_max"], np.float64)
-        vals = np.linalg.norm(np.maximum(lo_b - pos, 0.0) + np.maximum(pos - hi_b, 0.0), axis=-1)
-        ok = vals == 0.0
+        vals = scene.bin_distance(pos)
+    ok = scene.judge(vals)
     return np.asarray(ok, bool), np.asarray(vals, np.float64), time.perf_counter() - t0
