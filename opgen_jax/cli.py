@@ -6,6 +6,7 @@ print one line and exit with status 2; anything else is a bug and keeps its trac
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -255,6 +256,10 @@ def main(argv: list[str] | None = None) -> int:
         print(_usage())
         return 0
     command, overrides = argv[0], argv[1:]
+    # JAX takes 75 % of a GPU's memory at its first use unless told otherwise; warp shares the card
+    # with it, and jobs of a sweep (joblib launcher) may share one card, so allocate on demand
+    # (measured: five paper-preset runs side by side on one H100). An explicit setting wins.
+    os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
     try:
         if command not in COMMANDS:
             raise ConfigError(f"unknown command '{command}'; valid: {', '.join(COMMANDS)}")

@@ -104,3 +104,14 @@ def test_train_on_a_given_dataset(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     m = json.loads((run / "policy" / "metrics.json").read_text())
     assert len(m["train_loss"]) >= 2 and not (run / "demo").exists()  # no upstream stage ran
+
+
+def test_main_allocates_gpu_memory_on_demand_unless_told(monkeypatch):
+    from opgen_jax import cli
+
+    monkeypatch.delenv("XLA_PYTHON_CLIENT_PREALLOCATE", raising=False)
+    assert cli.main(["nonexistent-command"]) == 2  # a user error, after the setting
+    assert os.environ["XLA_PYTHON_CLIENT_PREALLOCATE"] == "false"
+    monkeypatch.setenv("XLA_PYTHON_CLIENT_PREALLOCATE", "true")
+    cli.main(["nonexistent-command"])
+    assert os.environ["XLA_PYTHON_CLIENT_PREALLOCATE"] == "true"
