@@ -41,9 +41,12 @@ def main():
     t0 = time.perf_counter()
     ok, vals, _ = check_skill_mjx(task, poses, cfg, scene=scene)
     t_first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    ok2, vals2, _ = check_skill_mjx(task, poses, cfg, scene=scene)
-    t_second = time.perf_counter() - t0
+    # the timed repeat (no compilation) only on a GPU: on a CPU one replay of the mug takes ~40 min
+    t_second, vals2 = None, None
+    if jax.default_backend() == "gpu":
+        t0 = time.perf_counter()
+        _, vals2, _ = check_skill_mjx(task, poses, cfg, scene=scene)
+        t_second = time.perf_counter() - t0
     t0 = time.perf_counter()
     ok_c, vals_c, _ = check_skill(task, poses, cfg, scene=scene)
     t_cpu = time.perf_counter() - t0
@@ -53,7 +56,7 @@ def main():
         "device": str(jax.devices()[0]), "n": len(poses), "hold_s": hold,
         "mjx_first_s": t_first, "mjx_second_s": t_second, "mujoco_serial_s": t_cpu,
         "flags_agree": int(np.sum(ok == ok_c)), "max_abs_gap_m": float(np.max(np.abs(vals - vals_c))),
-        "repeat_identical": bool(np.array_equal(vals, vals2)),
+        "repeat_identical": None if vals2 is None else bool(np.array_equal(vals, vals2)),
         "mjx": vals.tolist(), "mujoco": vals_c.tolist(), "mjx_ok": ok.tolist(), "mujoco_ok": ok_c.tolist(),
     }
     print(json.dumps({k: v for k, v in res.items() if not isinstance(v, list)}, indent=1))
