@@ -7,6 +7,7 @@ first one (success flags, largest value gap). Takes ~1 min for n=200 serial + ro
 CPU; `--small` (n=8) a few seconds.
 
     python experiments/bench/physics_bench.py [--n 200] [--task mug] [--backends serial rollout mjx]
+    python experiments/bench/physics_bench.py --n 16 --hold-s 1.0 --backends rollout mjx   # MJX vs MuJoCo (GPU)
 """
 
 from __future__ import annotations
@@ -112,8 +113,12 @@ def main() -> None:
     ap.add_argument("--backends", nargs="+", default=["serial", "rollout"], choices=BACKENDS)
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--small", action="store_true", help="n=8")
+    ap.add_argument("--hold-s", type=float, default=None,
+                    help="shorter replays (e.g. 1.0, with a 0.5 s settle) for checking MJX against MuJoCo")
     args = ap.parse_args()
-    print(json.dumps(bench_physics(8 if args.small else args.n, args.task, tuple(args.backends), args.threads), indent=2))
+    cfg = None if args.hold_s is None else PhysicsConfig(hold_s=args.hold_s, settle_s=0.5)
+    print(json.dumps(bench_physics(8 if args.small else args.n, args.task, tuple(args.backends), args.threads,
+                                   cfg=cfg), indent=2))
 
 
 if __name__ == "__main__":

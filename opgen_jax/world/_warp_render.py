@@ -132,8 +132,8 @@ def allocate_outputs(n_rays: int, device: str) -> tuple[wp.array, wp.array, wp.a
 
 
 def allocate_segmented(n_rays: int, device: str) -> tuple[wp.array, wp.array, wp.array]:
-    """Outputs of a segmented launch: `rgb (n, 3) uint8`; depth and ids are 1-element placeholders
-    (a segmented launch writes neither)."""
+    """Outputs of a segmented launch: `rgb (n, 3) uint8`, plus 1-element depth and ids arrays that
+    only fill the kernel's argument slots (a segmented launch writes neither)."""
     rgb = wp.empty((n_rays, 3), dtype=wp.uint8, device=device)
     return rgb, wp.empty(1, dtype=wp.float32, device=device), wp.empty(1, dtype=wp.int32, device=device)
 

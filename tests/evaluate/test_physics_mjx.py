@@ -17,7 +17,7 @@ from opgen_jax.world.tasks import get_task
 # NOT YET MEASURED: the full mug replay (1975 MJX steps, ~1.2 s each on this 2-core CPU after a
 # ~3 min compile) did not finish here; 1 cm is a fifth of the 5 cm lift threshold. Tighten it to
 # the measured gap once the slow test has run (on a GPU). 2026-12-13: on an H100 shared with five
-# training runs, `experiments/gpu/mjx_verify.py` (16 poses, 1 s hold) did not finish within 300 s.
+# training runs, a 16-pose check with a 1 s hold did not finish within 300 s.
 VALUE_TOL_M = 0.01
 
 
