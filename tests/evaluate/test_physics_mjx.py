@@ -69,5 +69,6 @@ def test_mjx_mug_passes_fails_and_agrees_with_mujoco():
     assert ok[0], f"MJX: the demo's own skill failed (lift {vals[0]:.4f} m)"
     assert not ok[1] and not ok[2], f"MJX: offset grasps succeeded (lifts {vals[1:]})"
     ok_cpu, vals_cpu, _ = check_skill(task, poses, cfg, scene=scene)
+    print(f"MJX lifts {vals} vs MuJoCo {vals_cpu}: largest gap {np.max(np.abs(vals - vals_cpu)):.5f} m")
     np.testing.assert_array_equal(ok, ok_cpu)
     np.testing.assert_allclose(vals, vals_cpu, atol=VALUE_TOL_M)
