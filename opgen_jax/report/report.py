@@ -119,15 +119,31 @@ def _validate(res) -> str | None:
     return None
 
 
-def _hidden(p: Path, root: Path) -> bool:
-    return any(part.startswith(".") for part in p.relative_to(root).parts)
+def _run_dirs(root: Path) -> set[Path]:
+    """Folders below `root` holding `eval/results.json` or `config.yaml`, following symbolic links
+    (so that runs linked into one folder aggregate; `Path.rglob` follows none before Python 3.13)
+    and skipping hidden folders such as hydra's `.hydra/`; a linked folder met twice is read once."""
+    found, seen = set(), set()
+    for dirpath, dirnames, filenames in os.walk(root, followlinks=True):
+        real = os.path.realpath(dirpath)
+        if real in seen:  # a second link to the same folder, or a cycle
+            dirnames[:] = []
+            continue
+        seen.add(real)
+        dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
+        d = Path(dirpath)
+        if "config.yaml" in filenames:
+            found.add(d)
+        if d.name == "eval" and "results.json" in filenames and d != root:
+            found.add(d.parent)
+    return found
 
 
 def scan_runs(runs_dir: str | os.PathLike) -> tuple[list[dict], list[tuple[str, str]]]:
     """Finds the run directories below `runs_dir` and reads what the report needs.
 
     A run directory is one holding `eval/results.json` or `config.yaml` (hidden folders such as
-    hydra's `.hydra/` are ignored). Runs whose results are missing, unreadable or invalid are
+    hydra's `.hydra/` are ignored; symbolic links to run folders are followed). Runs whose results are missing, unreadable or invalid are
     skipped, with the reason.
 
     Returns:
@@ -135,8 +151,7 @@ def scan_runs(runs_dir: str | os.PathLike) -> tuple[list[dict], list[tuple[str, 
       None)}; skipped are (relative path, reason).
     """
     root = Path(runs_dir)
-    cands = {p.parent.parent for p in root.rglob("eval/results.json") if not _hidden(p, root)}
-    cands |= {p.parent for p in root.rglob("config.yaml") if not _hidden(p, root)}
+    cands = _run_dirs(root)
     runs, skipped = [], []
     for d in sorted(cands):
         rel = _rel(d, root)

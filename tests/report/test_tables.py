@@ -149,3 +149,20 @@ def test_empty_folder(tmp_path):
     assert "0 runs read, 0 skipped." in md
     _, rows = parse_table(md, "## Table II")
     assert all(r[:4] == ["–"] * 4 for r in rows.values())
+
+
+def test_runs_linked_into_one_folder_are_found_once(tmp_path):
+    """Runs of different sweeps symlinked into one folder aggregate; a cycle or a second link is harmless."""
+    make_run(tmp_path / "sweep_a", "mug-op_gen", task="mug", method="op_gen", generator="hull", narrow=(3, 10))
+    make_run(tmp_path / "sweep_b", "drill-op_gen", task="drill", method="op_gen", generator="hull", narrow=(4, 10))
+    agg = tmp_path / "all"
+    agg.mkdir()
+    (agg / "mug-op_gen").symlink_to(tmp_path / "sweep_a" / "mug-op_gen", target_is_directory=True)
+    (agg / "drill-op_gen").symlink_to(tmp_path / "sweep_b" / "drill-op_gen", target_is_directory=True)
+    (agg / "drill-again").symlink_to(tmp_path / "sweep_b" / "drill-op_gen", target_is_directory=True)
+    (agg / "loop").symlink_to(agg, target_is_directory=True)
+    runs, skipped = scan_runs(agg)
+    assert skipped == []
+    assert sorted(r["results"]["task"] for r in runs) == ["drill", "mug"]
+    _, rows = parse_table(write_table_report(agg, videos=0).read_text(), "## Table I")
+    assert parse_cell(rows["mug"][0])[3:] == (3, 10) and parse_cell(rows["drill"][0])[3:] == (4, 10)
