@@ -14,11 +14,11 @@ from opgen_jax.evaluate.physics import PhysicsScene, check_skill
 from opgen_jax.world.tasks import get_task
 
 # MJX's solver (and float32) differs from MuJoCo's, so the lifts are compared loosely, in metres.
-# NOT YET MEASURED: the full mug replay (1975 MJX steps, ~1.2 s each on this 2-core CPU after a
-# ~3 min compile) did not finish here; 1 cm is a fifth of the 5 cm lift threshold. Tighten it to
-# the measured gap once the slow test has run (on a GPU). 2026-12-13: on an H100 shared with five
-# training runs, a 16-pose check with a 1 s hold did not finish within 300 s.
-VALUE_TOL_M = 0.01
+# Measured 2026-12-13 on an H200 (this test, JAX_PLATFORMS=cuda): lifts 0.0995 / -0.00004 / -0.00004 m
+# in MJX against 0.0999 / 0.0 / 0.0 m in MuJoCo, largest gap 0.45 mm; 124 s with the compile and the
+# CPU reference. The tolerance is ~4x that gap and a 25th of the 5 cm lift threshold. On this 2-core
+# CPU the replay (1975 MJX steps, ~1.2 s each after a ~3 min compile) takes ~40 min.
+VALUE_TOL_M = 0.002
 
 
 def _offset(pose, d_eef):
@@ -29,7 +29,7 @@ def _offset(pose, d_eef):
 
 
 def test_backend_selection_and_validation():
-    assert physics_backend(PhysicsConfig()) == "mujoco"  # until the MJX replay is verified
+    assert physics_backend(PhysicsConfig()) == "mujoco"  # exact, and 45 poses/s on 16 cores
     assert physics_backend(PhysicsConfig(backend="auto")) == ("mjx" if jax.default_backend() == "gpu" else "mujoco")
     assert physics_backend(PhysicsConfig(backend="mujoco")) == "mujoco"
     assert physics_backend(PhysicsConfig(backend="mjx")) == "mjx"
