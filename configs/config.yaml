@@ -8,7 +8,8 @@ defaults:
   - _self_
 
 # Where hydra puts things: single runs write only to `run_dir`; a sweep (`opgen run -m ...`) puts
-# one run directory per job under runs/sweep-<time>/<overrides>. No working-directory changes.
+# one run directory per job under runs/sweep-<time>/<the swept overrides> (cli.sweep_naming leaves
+# out the options shared by every job). No working-directory changes.
 hydra:
   run:
     dir: .

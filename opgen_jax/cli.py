@@ -193,6 +193,35 @@ def expand_sweep(overrides: list[str]) -> list[list[str]]:
     return [list(combo) for combo in itertools.product(*axes)]
 
 
+# hydra's default job folder name (`override_dirname`, configs/config.yaml) holds every override of
+# the command line, which passes the file system's 255-byte limit once a sweep fixes a dozen
+# options; a job's folder is named by the swept options alone, and by its number past this length.
+MAX_JOB_DIRNAME = 200
+
+
+def sweep_naming(overrides: list[str]) -> list[str]:
+    """Hydra overrides that name each job's folder by the options the sweep varies.
+
+    `opgen run -m method=no_aug,op_gen task=mug,bin policy.num_steps=500` gives the folders
+    `method=no_aug,task=mug`, ...: the options shared by every job are left out of the names
+    (they are in each run's config.yaml). Names longer than `MAX_JOB_DIRNAME` bytes fall back to
+    the job number. Nothing is added where the command line sets `hydra.sweep.subdir` or the
+    `override_dirname` settings itself.
+    """
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    if any(o.startswith(("hydra.sweep.subdir", "hydra.job.config.override_dirname")) for o in overrides):
+        return []
+    parsed = [o for o in OverridesParser.create().parse_overrides(overrides) if not o.key_or_group.startswith("hydra")]
+    fixed = sorted({o.key_or_group for o in parsed if not o.is_sweep_override()})
+    swept = [o for o in parsed if o.is_sweep_override()]
+    longest = sum(len(o.key_or_group) + 2 + max(len(v) for v in o.sweep_string_iterator()) for o in swept)
+    if longest > MAX_JOB_DIRNAME:
+        return ["hydra.sweep.subdir=${hydra.job.num}"]
+    exclude = list(dict.fromkeys(["run_dir", "device", "hydra.launcher.n_jobs", *fixed]))
+    return ["hydra.job.config.override_dirname.exclude_keys=[" + ",".join(f"'{k}'" for k in exclude) + "]"]
+
+
 def _validate_launcher(overrides: list[str]) -> None:
     for o in overrides:
         if o.startswith("hydra/launcher="):
@@ -237,7 +266,7 @@ def multirun(command: str, overrides: list[str]) -> int:
 
     argv = sys.argv
     try:
-        sys.argv = [argv[0], "--multirun", *overrides]
+        sys.argv = [argv[0], "--multirun", *overrides, *sweep_naming(overrides)]
         _job()
     finally:
         sys.argv = argv

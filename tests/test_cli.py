@@ -70,9 +70,33 @@ def test_sweep_with_joblib_launcher(tmp_path):
               "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}")
     assert r.returncode == 0, r.stderr[-3000:]
     made = sorted(p.parent.parent.name for p in sweep.glob("*/demo/demo.zarr"))
-    assert len(made) == 2 and any("task=mug" in m for m in made) and any("task=bin" in m for m in made)
+    assert made == ["task=bin", "task=mug"]  # named by the swept option only
     for d in sweep.glob("*/demo/demo.zarr"):
         assert load_demo(d).images.shape[1:] == (24, 24, 3)
+
+
+def test_sweep_with_many_fixed_options_names_jobs_by_the_swept_ones(tmp_path):
+    # every option in the name would pass the 255-byte limit of a file name (an OSError from hydra)
+    fixed = ["demo.image_size=24", "demo.motion_seconds=2", "device=cpu", "generator.n_queries=16",
+             "generator.metric_rings=1", "generator.metric_per_ring=8", "nerf.n_steps=150", "mesh_resolution=48",
+             "atg.num_trajectories=4", "atg.num_iters=40", "augment.num_points=96", "augment.render_batch=48",
+             "policy.num_steps=40", "policy.eval_every=20", "policy.steps_per_call=20", "eval.n_starts=2",
+             "eval.max_steps=8"]
+    assert len(",".join(fixed)) > 255
+    sweep = tmp_path / "sweep"
+    r = opgen("demo", "-m", "task=mug,bin", "seed=0,1", *fixed, f"hydra.sweep.dir={sweep}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    made = sorted(p.parent.parent.name for p in sweep.glob("*/demo/demo.zarr"))
+    assert made == ["seed=0,task=bin", "seed=0,task=mug", "seed=1,task=bin", "seed=1,task=mug"]
+
+
+def test_sweep_naming_falls_back_to_the_job_number_and_respects_the_user():
+    from opgen_jax.cli import sweep_naming
+
+    assert sweep_naming(["task=mug,bin", "seed=3"]) == [
+        "hydra.job.config.override_dirname.exclude_keys=['run_dir','device','hydra.launcher.n_jobs','seed']"]
+    assert sweep_naming(["generator.external.command=" + "x" * 220 + ",y"]) == ["hydra.sweep.subdir=${hydra.job.num}"]
+    assert sweep_naming(["task=mug,bin", "hydra.sweep.subdir=${hydra.job.num}"]) == []
 
 
 @pytest.mark.parametrize("args, needle", [
