@@ -3,7 +3,13 @@
 from opgen_jax.evaluate.config import SIMULATORS, START_SETS, EvalConfig, PhysicsConfig
 from opgen_jax.evaluate.evaluate import evaluate_policy, run_start_set
 from opgen_jax.evaluate.metrics import summarize, wilson_interval
-from opgen_jax.evaluate.physics import PhysicsOutcome, PhysicsScene, check_skill, skill_targets
+from opgen_jax.evaluate.physics import (
+    PhysicsOutcome,
+    PhysicsScene,
+    ReplaySchedule,
+    check_skill,
+    skill_targets,
+)
 from opgen_jax.evaluate.rollout import (
     CollisionChecker,
     PolicyFn,
@@ -25,6 +31,7 @@ __all__ = [
     "wilson_interval",
     "PhysicsOutcome",
     "PhysicsScene",
+    "ReplaySchedule",
     "check_skill",
     "skill_targets",
     "CollisionChecker",

@@ -78,6 +78,7 @@ def ddim_sample(
     key: jax.Array,
     num_inference_steps: int,
     clip_sample: bool = True,
+    x_init: jax.Array | None = None,
 ) -> jax.Array:
     """Deterministic DDIM (eta = 0) from Gaussian noise, as diffusers' DDIMScheduler with
     set_alpha_to_one=True and epsilon prediction.
@@ -88,6 +89,7 @@ def ddim_sample(
       key: PRNG key for the initial noise.
       num_inference_steps: DDIM steps.
       clip_sample: clip the predicted x0 to [-1, 1].
+      x_init: the initial noise, `shape`, instead of drawing it from `key` (`key` is then unused).
 
     Returns:
       (B, ...) float32 samples.
@@ -95,7 +97,12 @@ def ddim_sample(
     ts = ddim_timesteps(schedule.num_train_timesteps, num_inference_steps)
     ratio = schedule.num_train_timesteps // num_inference_steps
     abar = schedule.alphas_cumprod
-    x = jax.random.normal(key, shape, jnp.float32)
+    if x_init is None:
+        x = jax.random.normal(key, shape, jnp.float32)
+    else:
+        if tuple(x_init.shape) != tuple(shape):
+            raise ValueError(f"x_init: expected shape {tuple(shape)}, got {tuple(x_init.shape)}")
+        x = x_init.astype(jnp.float32)
 
     def step(x, t):
         prev = t - ratio
