@@ -611,14 +611,16 @@ def gt_segmented_renderer(mesh, device, *, with_masks: bool = False, unlit: bool
     shading, such as a field's radiance-coloured mesh.
     """
     from opgen_jax.demo import SEGMENT_BACKGROUND, segment_object
-    from opgen_jax.world.render import build_scene, render, render_segmented
+    from opgen_jax.world.render import build_scene, render, render_devices, render_segmented_split
 
     scene = build_scene(mesh, device=device)
     light = dict(ambient=1.0, shadows=False) if unlit else {}
+    # The dataset's images are spread over every GPU of the host (one scene copy per card).
+    copies = [scene] if with_masks else [scene] + [build_scene(mesh, device=d) for d in render_devices(device)[1:]]
 
     def fn(cams):
         if not with_masks:  # composed on the device; only the images come back (the dataset's path)
-            return render_segmented(scene, cams, fill=SEGMENT_BACKGROUND, **light)
+            return render_segmented_split(copies, cams, fill=SEGMENT_BACKGROUND, **light)
         out = render(scene, cams, **light)
         return segment_object(out.rgb, out.mask, SEGMENT_BACKGROUND), out.mask
 

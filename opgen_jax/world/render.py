@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import trimesh
@@ -38,6 +39,8 @@ __all__ = [
     "Scene",
     "RenderOutput",
     "build_scene",
+    "render_devices",
+    "render_segmented_split",
     "render",
     "render_segmented",
     "render_warp",
@@ -525,3 +528,47 @@ def bench_render(n_cameras: int = 1000, repeats: int = 5, device: str | None = N
         "device_times_s": t_dev,
     }
     return res
+
+
+def render_devices(device: str) -> list[str]:
+    """Every warp device a render on `device` may be spread over: all CUDA devices when `device`
+    is "cuda" or "cuda:0" and the host has several, else `[device]` alone (a CPU, one card, or a
+    card named explicitly, such as "cuda:1")."""
+    if device not in ("cuda", "cuda:0"):
+        return [device]
+    import warp as wp
+
+    n = wp.get_cuda_device_count()
+    return [f"cuda:{i}" for i in range(n)] if n > 1 else ["cuda:0"]
+
+
+def render_segmented_split(scenes: Sequence[Scene], cameras: Cameras, **kwargs) -> np.ndarray:
+    """`render_segmented` with the cameras split over several copies of one scene.
+
+    The `N` cameras are cut into `len(scenes)` contiguous, near-equal parts; each part is rendered
+    on its scene's device from its own thread (warp launches on different devices run at once) and
+    the parts are joined in order, so the result equals one `render_segmented` call on any of the
+    scenes. With one scene this is `render_segmented` itself.
+
+    Args:
+      scenes: the same scene built on each device (`build_scene(..., device=d)` per `render_devices`).
+      cameras: `N` cameras.
+      **kwargs: `render_segmented`'s options (fill, light_dir, ambient, shadows, max_rays_per_launch).
+
+    Returns:
+      `(N, H, W, 3)` uint8 numpy array.
+    """
+    if not scenes:
+        raise ValueError("render_segmented_split: no scenes")
+    if len(scenes) == 1:
+        return render_segmented(scenes[0], cameras, **kwargs)
+    poses = cameras.poses
+    bounds = np.linspace(0, poses.shape[0], len(scenes) + 1).round().astype(int)
+    parts = [(sc, int(a), int(b)) for sc, a, b in zip(scenes, bounds[:-1], bounds[1:], strict=True) if b > a]
+    if not parts:
+        return render_segmented(scenes[0], cameras, **kwargs)
+    with ThreadPoolExecutor(len(parts)) as pool:
+        futures = [pool.submit(render_segmented, sc, Cameras(poses=poses[a:b], intrinsics=cameras.intrinsics), **kwargs)
+                   for sc, a, b in parts]
+        images = [f.result() for f in futures]
+    return np.concatenate(images) if len(images) > 1 else images[0]

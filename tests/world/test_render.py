@@ -420,3 +420,22 @@ def test_bad_inputs_raise():
     scene = build_scene(good, device=DEVICE)
     with pytest.raises(ConfigError, match="light_dir"):
         render(scene, top_down(1.0), light_dir=(0, 0, 0))
+
+
+def test_render_segmented_split_over_scene_copies_equals_one_render():
+    """The multi-GPU path's split and join, on copies of one scene on this machine's warp device."""
+    from opgen_jax.world.render import render_devices, render_segmented_split
+
+    copies = [segmented_scene() for _ in range(3)]
+    targets = [[0, 0, 0.06]] * 6 + [[0.6, 0.0, 0.1]]
+    cams = cams_look_at(SEG_EYES, targets, SEG_K)
+    want = render_segmented(copies[0], cams, fill=(7, 200, 255), shadows=False)
+    for n_copies in (1, 2, 3):
+        for n in (7, 2, 1, 0):  # 2 and 1 camera over 3 copies: some parts are empty
+            sub = Cameras(poses=cams.poses[:n], intrinsics=SEG_K)
+            got = render_segmented_split(copies[:n_copies], sub, fill=(7, 200, 255), shadows=False)
+            assert got.shape == (n, 24, 32, 3) and got.dtype == np.uint8
+            np.testing.assert_array_equal(got, want[:n])
+    with pytest.raises(ValueError, match="no scenes"):
+        render_segmented_split([], cams)
+    assert render_devices("cpu") == ["cpu"] and render_devices("cuda:1") == ["cuda:1"]
