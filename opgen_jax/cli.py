@@ -48,6 +48,24 @@ def _cmd_augment(cfg) -> int:
 
 
 def _cmd_train(cfg) -> int:
+    from opgen_jax.distributed import initialize_from_env, is_primary, launch_spec
+
+    if launch_spec() is not None:  # one of several processes (Slurm, MPI, OPGEN_*): data parallel
+        from opgen_jax.pipeline import Pipeline, RunDir
+
+        if not cfg.run_dir:
+            raise ConfigError("opgen train on several processes needs run_dir=<the run> (each process would "
+                              "otherwise make its own timestamped folder)")
+        run = RunDir(Path(cfg.run_dir))
+        p = Pipeline(cfg, run)
+        p.check_trainable()  # before any process waits on another
+        initialize_from_env()
+        if is_primary():
+            run.write_config(cfg)
+        p.train_processes()
+        if is_primary():
+            print(f"wrote {p.run.root / 'policy'}")
+        return 0
     p = _pipeline(cfg)
     p.policy()
     print(f"wrote {p.run.root / 'policy'}")
@@ -303,6 +321,12 @@ def main(argv: list[str] | None = None) -> int:
             cfg = compose_config([a for a in overrides if "=" in a])
             return _cmd_table(cfg, paths)
         cfg = compose_config(overrides)
+        if command != "train":
+            from opgen_jax.distributed import launch_spec
+
+            if launch_spec() is not None:
+                raise ConfigError(f"opgen {command} runs in one process; only `opgen train` spreads over several "
+                                  "(unset OPGEN_COORDINATOR/..., or launch one task: srun -n 1)")
         return COMMANDS[command][0](cfg)
     except OpgenError as e:
         print(f"opgen: error: {e}", file=sys.stderr)

@@ -485,6 +485,31 @@ class Pipeline:
         run_stage(self.run, "policy", self.keys["policy"], ["policy/metrics.json"], self._policy, log=self.log,
                   resumable=["policy"])
 
+    def check_trainable(self) -> None:
+        """Raises ConfigError unless the policy can be trained right away: a method with a policy,
+        and its dataset at hand (`dataset=` or this run's finished dataset stage)."""
+        if not self.spec.policy:
+            raise ConfigError(f"method={self.cfg.method} trains no policy")
+        if self.cfg.dataset:
+            if not Path(self.cfg.dataset).exists():
+                raise ConfigError(f"dataset={self.cfg.dataset}: no such file or folder")
+        elif not self.run.is_done("dataset", self.keys["dataset"], ["dataset/dataset.zarr"]):
+            raise ConfigError(f"{self.run.root}: its dataset stage is not done (or was made with other options); "
+                              f"several processes only train: run `opgen augment run_dir={self.run.root}` in one "
+                              "process first, with the same options")
+
+    def train_processes(self) -> None:
+        """The policy stage when several processes were joined (`opgen_jax.distributed`): every
+        process trains, process 0 alone keeps the stage cache and writes files. Only training is
+        spread: the dataset must exist (`check_trainable`)."""
+        from opgen_jax.distributed import is_primary
+
+        self.check_trainable()
+        if is_primary():
+            self.policy()  # the stage bookkeeping, then train_policy, where the other processes wait
+        elif not self.run.is_done("policy", self.keys["policy"], ["policy/metrics.json"]):
+            self._policy()
+
     def _policy(self) -> None:
         from opgen_jax.policy import train_policy
 

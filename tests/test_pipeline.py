@@ -215,3 +215,35 @@ def test_ggmp_reuses_generation_and_evaluates(reference, tmp_path):
     assert "[policy] running" not in out and "[atg] running" not in out
     res = json.loads((run / "eval" / "results.json").read_text())
     assert res["method"] == "ggmp" and res["narrow"]["n"] == 2 and res["omni"]["n"] == 2
+
+
+@pytest.mark.slow  # two processes compile the full-width smoke policy at once
+def test_train_on_two_processes_through_the_cli(reference, tmp_path):
+    """`opgen train` started twice with OPGEN_COORDINATOR/... (as srun or mpirun would): they train
+    one policy over both processes' devices on the run's finished dataset; process 0 keeps the
+    stage cache, and a rerun in one process reuses it."""
+    import socket
+
+    ref, _, _ = reference
+    run = tmp_path / "run"
+    shutil.copytree(ref, run)
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        port = s.getsockname()[1]
+    procs = []
+    for pid in range(2):
+        env = dict(os.environ, JAX_PLATFORMS="cpu", PYTHONUNBUFFERED="1", OPGEN_COORDINATOR=f"localhost:{port}",
+                   OPGEN_NUM_PROCESSES="2", OPGEN_PROCESS_ID=str(pid))
+        procs.append(subprocess.Popen([sys.executable, "-m", "opgen_jax.cli", "train", *TINY, f"run_dir={run}",
+                                       "policy.num_steps=20"], stdout=subprocess.PIPE,
+                                      stderr=subprocess.STDOUT, text=True, env=env))
+    outs = [p.communicate(timeout=1500)[0] for p in procs]
+    for p, out in zip(procs, outs, strict=True):
+        assert p.returncode == 0, out[-4000:]
+    assert "[policy] running" in outs[0] and "wrote" in outs[0] and "wrote" not in outs[1]
+    metrics = json.loads((run / "policy" / "metrics.json").read_text())
+    assert metrics["num_devices"] == 2 and metrics["eval_steps"][-1] == 20
+    out = subprocess.run([sys.executable, "-m", "opgen_jax.cli", "train", *TINY, f"run_dir={run}",
+                          "policy.num_steps=20"], capture_output=True, text=True, timeout=600,
+                         env=dict(os.environ, JAX_PLATFORMS="cpu")).stdout
+    assert "[policy] reusing" in out

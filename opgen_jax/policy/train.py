@@ -158,6 +158,11 @@ def init_params(module, key, *example_args) -> Any:
 def _resolve_devices(cfg: PolicyConfig, devices=None) -> list:
     if devices is not None:
         return list(devices)
+    if jax.process_count() > 1:  # joined through opgen_jax.distributed: every device of every process
+        if cfg.num_devices:
+            raise ConfigError(f"policy.num_devices={cfg.num_devices}: a multi-process run trains on every device "
+                              f"of its {jax.process_count()} processes; leave it at 0")
+        return jax.devices()
     devices = jax.local_devices()
     if cfg.num_devices:
         if cfg.num_devices > len(devices):
@@ -186,18 +191,34 @@ class Trainer:
             raise ConfigError(f"policy.batch_size={cfg.batch_size} must be divisible by the {n_dev} devices")
         self.replicated = NamedSharding(self.mesh, P())
         self.batch_sharded = NamedSharding(self.mesh, P("data"))
-        self._run = jax.jit(self._run_steps, static_argnums=2, donate_argnums=0)
-        self._step = jax.jit(self.train_step, donate_argnums=0)
+        # Outputs replicated (as the inputs): with several processes every one can read them.
+        self._run = jax.jit(self._run_steps, static_argnums=2, donate_argnums=0, out_shardings=self.replicated)
+        self._step = jax.jit(self.train_step, donate_argnums=0, out_shardings=self.replicated)
         # XLA:CPU runs the convolutions inside a while loop (lax.scan) about 4x slower than the same
         # step jitted on its own (measured: 480 vs 115 ms per step at batch 32), so on CPU the steps
         # are dispatched one by one; accelerators fuse them into one scan.
         self._fuse = devices[0].platform != "cpu"
-        self._val = jax.jit(self._val_loss)
+        self._val = jax.jit(self._val_loss, out_shardings=self.replicated)
+
+    def _replicate(self, tree):
+        """Every leaf replicated over the mesh. A host value is handed to each process's devices
+        (`make_array_from_callback`, which also works when the mesh spans several processes,
+        where `device_put` of a host array cannot); leaves already replicated are kept."""
+        def put(x):
+            if isinstance(x, jax.Array) and x.sharding.is_equivalent_to(self.replicated, x.ndim):
+                return x
+            host = np.asarray(x)
+            return jax.make_array_from_callback(host.shape, self.replicated, lambda idx: host[idx])
+
+        return jax.tree.map(put, tree)
 
     # ---- state ------------------------------------------------------------------------------
 
     def init_state(self, key) -> TrainState:
         """Fresh parameters (float32), EMA = params, optimiser state; replicated over the mesh."""
+        return self._replicate(self._fresh_state(key))
+
+    def _fresh_state(self, key) -> TrainState:
         cfg = self.cfg
         k_init, k_train, k_val = jax.random.split(_raw_key(key), 3)
 
@@ -210,12 +231,11 @@ class Trainer:
         params, opt_state = jax.jit(init, out_shardings=self.replicated)(k_init)
         # A separate EMA buffer: the run step donates the state, and one buffer can't be donated twice.
         ema = jax.tree.map(lambda x: jnp.array(x, copy=True), params)
-        state = TrainState(jnp.zeros((), jnp.int32), params, ema, opt_state, k_train, k_val, self.tx)
-        return jax.device_put(state, self.replicated)
+        return TrainState(jnp.zeros((), jnp.int32), params, ema, opt_state, k_train, k_val, self.tx)
 
     def abstract_state(self) -> TrainState:
         """Shapes, dtypes and shardings of a TrainState, for restoring a checkpoint."""
-        state = jax.eval_shape(self.init_state, jax.random.PRNGKey(0))
+        state = jax.eval_shape(self._fresh_state, jax.random.PRNGKey(0))
         return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=self.replicated), state)
 
     def device_data(self, img: np.ndarray, action_norm: np.ndarray, train_idx: np.ndarray,
@@ -237,11 +257,11 @@ class Trainer:
         vi[: len(val_idx)] = val_idx
         vm[: len(val_idx)] = 1.0
         data = DeviceData(
-            img=jnp.asarray(img, jnp.uint8), action=jnp.asarray(action_norm, jnp.float32),
-            train_idx=jnp.asarray(train_idx, jnp.int32), train_p=jnp.asarray(p / p.sum(), jnp.float32),
-            val_idx=jnp.asarray(vi.reshape(n_chunks, b)), val_mask=jnp.asarray(vm.reshape(n_chunks, b)),
+            img=np.asarray(img, np.uint8), action=np.asarray(action_norm, np.float32),
+            train_idx=np.asarray(train_idx, np.int32), train_p=np.asarray(p / p.sum(), np.float32),
+            val_idx=vi.reshape(n_chunks, b), val_mask=vm.reshape(n_chunks, b),
         )
-        return jax.device_put(data, self.replicated)
+        return self._replicate(data)
 
     # ---- steps ------------------------------------------------------------------------------
 
@@ -457,6 +477,18 @@ def train_policy(
 
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
+    # Several processes (opgen_jax.distributed): all train, process 0 alone writes files and shows
+    # progress (orbax coordinates the checkpoints itself); they start together.
+    primary = jax.process_index() == 0
+    if jax.process_count() > 1:
+        from jax.experimental import multihost_utils
+
+        multihost_utils.sync_global_devices("opgen train_policy start")
+
+    def write(obj, path):
+        if primary:
+            write_json(obj, path)
+
     ds = load_dataset(dataset_path)
     _check_dataset(ds, cfg, dataset_path)
     stats = {k: v.tolist() for k, v in ds.stats.items()}
@@ -499,7 +531,7 @@ def train_policy(
         state = trainer.init_state(k_state)
         history = {"train_loss": [], "val_loss": [], "eval_steps": [], "best_val_loss": None,
                    "best_step": None}
-    write_json(saved, out_dir / CONFIG_FILE)
+    write(saved, out_dir / CONFIG_FILE)
 
     train_idx, val_idx = split_episodes(ds.episode_ends, cfg.val_fraction, k_split)
     norm = Normalizer.from_min_max(ds.stats["min"], ds.stats["max"])
@@ -513,7 +545,8 @@ def train_policy(
     # Losses since the last evaluation; saved with a mid-window checkpoint so resume stays exact.
     window: list[np.ndarray] = [np.asarray(history.pop("window", []), np.float32)]
     timed_steps, timed_s, first_call = 0, 0.0, True
-    bar = tqdm(total=cfg.num_steps, initial=step, disable=not progress, desc="train policy", unit="step")
+    bar = tqdm(total=cfg.num_steps, initial=step, disable=not (progress and primary), desc="train policy",
+               unit="step")
 
     def metrics_out():
         return {**history, "steps_per_s": (timed_steps / timed_s) if timed_s > 0 else None,
@@ -549,7 +582,7 @@ def train_policy(
             _save(mgr_latest, state, history)
             if improved:
                 _save(mgr_best, state, history)
-            write_json(metrics_out(), out_dir / "metrics.json")
+            write(metrics_out(), out_dir / "metrics.json")
             bar.set_postfix(loss=f"{train_loss:.4f}", val=f"{val:.4f}", sps=f"{n / dt:.1f}")
     if step < cfg.num_steps and history["eval_steps"][-1:] != [step]:
         _save(mgr_latest, state, {**history, "window": np.concatenate(window).tolist()})
@@ -557,5 +590,5 @@ def train_policy(
     mgr_latest.close()
     mgr_best.close()
     metrics = metrics_out()
-    write_json(metrics, out_dir / "metrics.json")
+    write(metrics, out_dir / "metrics.json")
     return metrics
