@@ -9,7 +9,8 @@ Where the processes learn about each other, first match wins:
 
 1. `OPGEN_COORDINATOR=host:port`, `OPGEN_NUM_PROCESSES`, `OPGEN_PROCESS_ID` (any launcher; the
    coordinator is process 0's address and a free port);
-2. Slurm (`srun` with `SLURM_NTASKS` > 1) or Open MPI (`mpirun`, `OMPI_COMM_WORLD_SIZE` > 1): JAX
+2. Slurm (a job step of several tasks, `srun -n N`: `SLURM_STEP_NUM_TASKS` > 1; a batch script
+   itself is one process, whatever its `--ntasks`) or Open MPI (`mpirun`, `OMPI_COMM_WORLD_SIZE` > 1): JAX
    reads the rest from the scheduler's own variables (`jax.distributed.initialize()`'s cluster
    detection);
 3. otherwise one process: nothing to do.
@@ -57,7 +58,7 @@ def launch_spec(environ: Mapping[str, str] | None = None) -> dict | None:
         if n == 1:
             return None
         return {"method": "explicit", "coordinator_address": addr, "num_processes": n, "process_id": pid}
-    for method, var in (("slurm", "SLURM_NTASKS"), ("mpi", "OMPI_COMM_WORLD_SIZE")):
+    for method, var in (("slurm", "SLURM_STEP_NUM_TASKS"), ("mpi", "OMPI_COMM_WORLD_SIZE")):
         v = env.get(var, "")
         if v.isdigit() and int(v) > 1 and (method != "slurm" or "SLURM_PROCID" in env):
             return {"method": method}

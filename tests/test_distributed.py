@@ -14,8 +14,10 @@ EXPLICIT = {"OPGEN_COORDINATOR": "node01:12355", "OPGEN_NUM_PROCESSES": "4", "OP
 
 def test_single_process_environments():
     assert launch_spec({}) is None
-    assert launch_spec({"SLURM_NTASKS": "1", "SLURM_PROCID": "0"}) is None
-    assert launch_spec({"SLURM_NTASKS": "8"}) is None  # an allocation's shell, not an srun task
+    assert launch_spec({"SLURM_STEP_NUM_TASKS": "1", "SLURM_PROCID": "0"}) is None
+    # a batch script of a job with --ntasks=8 (not a step of 8 tasks) is one process
+    assert launch_spec({"SLURM_NTASKS": "8", "SLURM_PROCID": "0"}) is None
+    assert launch_spec({"SLURM_STEP_NUM_TASKS": "8"}) is None
     assert launch_spec({"OMPI_COMM_WORLD_SIZE": "1"}) is None
     assert launch_spec({**EXPLICIT, "OPGEN_NUM_PROCESSES": "1", "OPGEN_PROCESS_ID": "0"}) is None
     assert initialize_from_env({}) is False
@@ -24,10 +26,10 @@ def test_single_process_environments():
 def test_launchers():
     assert launch_spec(EXPLICIT) == {"method": "explicit", "coordinator_address": "node01:12355",
                                      "num_processes": 4, "process_id": 2}
-    assert launch_spec({"SLURM_NTASKS": "4", "SLURM_PROCID": "3"}) == {"method": "slurm"}
+    assert launch_spec({"SLURM_STEP_NUM_TASKS": "4", "SLURM_PROCID": "3"}) == {"method": "slurm"}
     assert launch_spec({"OMPI_COMM_WORLD_SIZE": "2"}) == {"method": "mpi"}
     # the explicit variables win over a scheduler's
-    assert launch_spec({**EXPLICIT, "SLURM_NTASKS": "4", "SLURM_PROCID": "3"})["method"] == "explicit"
+    assert launch_spec({**EXPLICIT, "SLURM_STEP_NUM_TASKS": "4", "SLURM_PROCID": "3"})["method"] == "explicit"
 
 
 @pytest.mark.parametrize("env, needle", [
