@@ -78,7 +78,7 @@ def initialize_from_env(environ: Mapping[str, str] | None = None) -> bool:
 
     if jax.distributed.is_initialized():
         return True
-    if jax.config.jax_platforms in ("cpu",) or os.environ.get("JAX_PLATFORMS", "") == "cpu":
+    if jax.config.jax_platforms == "cpu":  # JAX_PLATFORMS=cpu
         jax.config.update("jax_cpu_collectives_implementation", "gloo")
     if spec["method"] == "explicit":
         jax.distributed.initialize(coordinator_address=spec["coordinator_address"],

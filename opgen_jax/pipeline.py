@@ -474,13 +474,15 @@ class Pipeline:
     def dataset_path(self) -> Path:
         return Path(self.cfg.dataset) if self.cfg.dataset else self.run.root / "dataset" / "dataset.zarr"
 
+    def _check_given_dataset(self) -> None:
+        if self.cfg.dataset and not Path(self.cfg.dataset).exists():
+            raise ConfigError(f"dataset={self.cfg.dataset}: no such file or folder")
+
     def policy(self) -> None:
         if not self.spec.policy:
             return
-        if self.cfg.dataset:
-            if not Path(self.cfg.dataset).exists():
-                raise ConfigError(f"dataset={self.cfg.dataset}: no such file or folder")
-        else:
+        self._check_given_dataset()
+        if not self.cfg.dataset:
             self.dataset()
         run_stage(self.run, "policy", self.keys["policy"], ["policy/metrics.json"], self._policy, log=self.log,
                   resumable=["policy"])
@@ -490,10 +492,8 @@ class Pipeline:
         and its dataset at hand (`dataset=` or this run's finished dataset stage)."""
         if not self.spec.policy:
             raise ConfigError(f"method={self.cfg.method} trains no policy")
-        if self.cfg.dataset:
-            if not Path(self.cfg.dataset).exists():
-                raise ConfigError(f"dataset={self.cfg.dataset}: no such file or folder")
-        elif not self.run.is_done("dataset", self.keys["dataset"], ["dataset/dataset.zarr"]):
+        self._check_given_dataset()
+        if not self.cfg.dataset and not self.run.is_done("dataset", self.keys["dataset"], ["dataset/dataset.zarr"]):
             raise ConfigError(f"{self.run.root}: its dataset stage is not done (or was made with other options); "
                               f"several processes only train: run `opgen augment run_dir={self.run.root}` in one "
                               "process first, with the same options")
@@ -501,10 +501,10 @@ class Pipeline:
     def train_processes(self) -> None:
         """The policy stage when several processes were joined (`opgen_jax.distributed`): every
         process trains, process 0 alone keeps the stage cache and writes files. Only training is
-        spread: the dataset must exist (`check_trainable`)."""
+        spread: call `check_trainable` first (before the processes join, so that a missing dataset
+        stops every one of them at once)."""
         from opgen_jax.distributed import is_primary
 
-        self.check_trainable()
         if is_primary():
             self.policy()  # the stage bookkeeping, then train_policy, where the other processes wait
         elif not self.run.is_done("policy", self.keys["policy"], ["policy/metrics.json"]):

@@ -18,6 +18,7 @@ from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 
 from opgen_jax.augment.dataset import AugmentedDataset, load_dataset
+from opgen_jax.distributed import is_primary
 from opgen_jax.errors import CheckpointError, ConfigError, DatasetError
 from opgen_jax.io import write_json
 from opgen_jax.policy.config import PolicyConfig
@@ -479,7 +480,7 @@ def train_policy(
     out_dir = Path(out_dir)
     # Several processes (opgen_jax.distributed): all train, process 0 alone writes files and shows
     # progress (orbax coordinates the checkpoints itself); they start together.
-    primary = jax.process_index() == 0
+    primary = is_primary()
     if jax.process_count() > 1:
         from jax.experimental import multihost_utils
 

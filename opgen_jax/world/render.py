@@ -560,15 +560,12 @@ def render_segmented_split(scenes: Sequence[Scene], cameras: Cameras, **kwargs) 
     """
     if not scenes:
         raise ValueError("render_segmented_split: no scenes")
-    if len(scenes) == 1:
-        return render_segmented(scenes[0], cameras, **kwargs)
     poses = cameras.poses
     bounds = np.linspace(0, poses.shape[0], len(scenes) + 1).round().astype(int)
     parts = [(sc, int(a), int(b)) for sc, a, b in zip(scenes, bounds[:-1], bounds[1:], strict=True) if b > a]
-    if not parts:
+    if len(parts) <= 1:  # one scene, or fewer cameras than that to split
         return render_segmented(scenes[0], cameras, **kwargs)
     with ThreadPoolExecutor(len(parts)) as pool:
         futures = [pool.submit(render_segmented, sc, Cameras(poses=poses[a:b], intrinsics=cameras.intrinsics), **kwargs)
                    for sc, a, b in parts]
-        images = [f.result() for f in futures]
-    return np.concatenate(images) if len(images) > 1 else images[0]
+        return np.concatenate([f.result() for f in futures])

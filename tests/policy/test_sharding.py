@@ -7,26 +7,26 @@ from pathlib import Path
 
 import pytest
 
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _run_on_two_host_devices(module: str) -> str:
+    """Runs `python -m <module>` with 2 forced CPU devices; returns its stdout (it must exit 0)."""
+    env = dict(os.environ, JAX_PLATFORMS="cpu",
+               XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip())
+    out = subprocess.run([sys.executable, "-m", module], cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-4000:]
+    return out.stdout
+
 
 @pytest.mark.slow  # a fresh process compiles the step twice: minutes on a loaded 2-core CPU
 def test_two_device_step_equals_single_device():
-    env = dict(os.environ, JAX_PLATFORMS="cpu",
-               XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip())
-    root = Path(__file__).resolve().parents[2]
-    out = subprocess.run([sys.executable, "-m", "tests.policy._sharded_worker"], cwd=root, env=env,
-                         capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-4000:]
-    assert "SHARDED_OK" in out.stdout
+    assert "SHARDED_OK" in _run_on_two_host_devices("tests.policy._sharded_worker")
 
 
 def test_two_device_inference_equals_single_device():
-    env = dict(os.environ, JAX_PLATFORMS="cpu",
-               XLA_FLAGS=(os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip())
-    root = Path(__file__).resolve().parents[2]
-    out = subprocess.run([sys.executable, "-m", "tests.policy._sharded_act_worker"], cwd=root, env=env,
-                         capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-4000:]
-    assert "SHARDED_ACT_OK" in out.stdout
+    assert "SHARDED_ACT_OK" in _run_on_two_host_devices("tests.policy._sharded_act_worker")
 
 
 def _free_port() -> int:
@@ -54,7 +54,6 @@ def test_two_process_training_equals_one_process(tmp_path):
     cfg = PolicyConfig(image_size=32, crop_size=28, resnet_width=8, down_dims=(16, 32), diffusion_step_embed_dim=16,
                        batch_size=8, num_steps=6, eval_every=3, steps_per_call=3, warmup_steps=2, val_fraction=0.1,
                        val_max_samples=16, num_inference_steps=4)
-    root = Path(__file__).resolve().parents[2]
     port = _free_port()
     procs = []
     for pid in range(2):
@@ -62,7 +61,7 @@ def test_two_process_training_equals_one_process(tmp_path):
                    OPGEN_PROCESS_ID=str(pid))
         procs.append(subprocess.Popen(
             [sys.executable, "-m", "tests.policy._multiprocess_worker", str(tmp_path / "dataset.zarr"),
-             str(tmp_path / "multi"), json.dumps(cfg.to_dict())], cwd=root, env=env,
+             str(tmp_path / "multi"), json.dumps(cfg.to_dict())], cwd=ROOT, env=env,
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
     outs = []
     for p in procs:
