@@ -1,2 +1,2 @@
-# Built-in procedural task 'bin' (opgen_jax/world/tasks.py).
+# Built-in procedural task 'bin' (opgen_jax/world/tasks/bin.py).
 name: bin

@@ -1,2 +1,2 @@
-# Built-in procedural task 'drill' (opgen_jax/world/tasks.py).
+# Built-in procedural task 'drill' (opgen_jax/world/tasks/drill.py).
 name: drill

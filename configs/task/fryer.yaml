@@ -1,2 +1,2 @@
-# Built-in procedural task 'fryer' (opgen_jax/world/tasks.py).
+# Built-in procedural task 'fryer' (opgen_jax/world/tasks/fryer.py).
 name: fryer

@@ -1,2 +1,2 @@
-# Built-in procedural task 'mug' (opgen_jax/world/tasks.py).
+# Built-in procedural task 'mug' (opgen_jax/world/tasks/mug.py).
 name: mug

@@ -1,2 +1,2 @@
-# Built-in procedural task 'plane' (opgen_jax/world/tasks.py).
+# Built-in procedural task 'plane' (opgen_jax/world/tasks/plane.py).
 name: plane

@@ -15,7 +15,7 @@ from opgen_jax.errors import AssetError, ConfigError
 from opgen_jax.geometry import Cameras, Intrinsics, look_at
 from opgen_jax.world import assets
 from opgen_jax.world.task import TASK_KINDS, Task
-from opgen_jax.world.tasks import TASK_NAMES, get_task, load_custom_task
+from opgen_jax.world.tasks import BUILDERS, TASK_NAMES, TaskSpec, get_task, load_custom_task
 
 FPS = 20.0
 COLOUR_MARGIN = 0.15  # min L2 RGB distance (in [0, 1]) between the demo side and the far side
@@ -242,6 +242,14 @@ def test_unknown_name_and_bad_options():
         get_task("mug", scale=-1.0)
     with pytest.raises(ConfigError, match="task.mesh"):
         get_task("mug", mesh_path="x.obj")
+
+
+def test_registry_is_one_explicit_dict():
+    # The paper's six tasks, in its order; each key's builder builds the task of that name.
+    assert TASK_NAMES == ("drill", "mug", "plane", "coffee_pot", "bin", "fryer") == tuple(BUILDERS)
+    for name, build in BUILDERS.items():
+        spec = build(1.0, 0)
+        assert isinstance(spec, TaskSpec) and spec.name == name
 
 
 # ---------------------------------------------------------------------------------------------
