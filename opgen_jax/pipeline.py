@@ -602,7 +602,7 @@ class Pipeline:
         """GGMP (paper §IV): start pose by render-and-compare against the generated field, a plan
         on the generated mesh, executed open loop."""
         from opgen_jax import nerf
-        from opgen_jax.evaluate.ggmp import make_ggmp_policy
+        from opgen_jax.baselines.ggmp import make_ggmp_policy
 
         field = nerf.load_field(self.run.root / "nerf")
         g = self.cfg.ggmp

@@ -7,14 +7,14 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from opgen_jax.atg import ATGConfig
-from opgen_jax.collision import SDFConfig
-from opgen_jax.demo import segment_object
-from opgen_jax.evaluate.ggmp import (
+from opgen_jax.baselines.ggmp import (
     camera_from_params,
     make_ggmp_policy,
     params_from_camera,
     pose_scores,
 )
+from opgen_jax.collision import SDFConfig
+from opgen_jax.demo import segment_object
 from opgen_jax.evaluate.rollout import CollisionChecker, rollout
 from opgen_jax.evaluate.simulator import Simulator
 from opgen_jax.evaluate.starts import eval_starts
