@@ -87,7 +87,7 @@ def bench_physics(n: int = 200, task_name: str = "mug", backends=("serial", "rol
     for b in backends:
         row: dict = {}
         if b == "mjx":
-            from opgen_jax.evaluate.physics_mjx import check_skill_mjx
+            from opgen_jax.evaluate.physics.mjx import check_skill_mjx
 
             _, _, row["s_with_compile"] = check_skill_mjx(task, poses, cfg, scene=scene)
             ok, vals, dt = check_skill_mjx(task, poses, cfg, scene=scene)

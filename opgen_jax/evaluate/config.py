@@ -32,7 +32,7 @@ class PhysicsConfig:
       object_density: density of the object's primitives, kg/m^3 (real objects are partly hollow).
       trash_density: density of the trash ball, kg/m^3 (crumpled paper).
       backend: "mujoco" (CPU MuJoCo, batched over threads with `mujoco.rollout`; the default), "mjx" (batched MJX,
-        `physics_mjx.check_skill_mjx`; checked against MuJoCo on the mug on an H200: the same
+        `physics.mjx.check_skill_mjx`; checked against MuJoCo on the mug on an H200: the same
         pass/fail, lifts within 0.5 mm, see tests/evaluate/test_physics_mjx.py) or "auto" (mjx when JAX's
         default backend is a GPU, else mujoco).
       threads: CPU threads of the "mujoco" backend's batched rollout (None or 0: all cores).

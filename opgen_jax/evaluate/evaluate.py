@@ -92,7 +92,7 @@ def evaluate_policy(
         raise ConfigError(f"eval.simulator={cfg.simulator!r} is unknown; use one of {SIMULATORS}")
     check = check_skill  # "mujoco": the threaded `mujoco.rollout` replay, `cfg.physics.threads` threads
     if cfg.physics.enabled and physics_backend(cfg.physics) == "mjx":
-        from opgen_jax.evaluate.physics_mjx import check_skill_mjx as check
+        from opgen_jax.evaluate.physics.mjx import check_skill_mjx as check
     t_all = time.perf_counter()
     timings: dict = {}
     if simulator is None:

@@ -45,7 +45,7 @@ def test_evaluate_rejects_an_unknown_backend_before_any_rollout():
 
 
 def test_mjx_model_keeps_the_cpu_layout_and_replaces_cylinders():
-    from opgen_jax.evaluate.physics_mjx import mjx_model
+    from opgen_jax.evaluate.physics.mjx import mjx_model
 
     scene = PhysicsScene(get_task("mug"))
     m, ref = mjx_model(scene), scene.model
@@ -57,7 +57,7 @@ def test_mjx_model_keeps_the_cpu_layout_and_replaces_cylinders():
 
 @pytest.mark.slow
 def test_mjx_mug_passes_fails_and_agrees_with_mujoco():
-    from opgen_jax.evaluate.physics_mjx import check_skill_mjx
+    from opgen_jax.evaluate.physics.mjx import check_skill_mjx
 
     task = get_task("mug")
     cfg = PhysicsConfig(hold_s=1.0, settle_s=0.5, backend="mjx")

@@ -22,7 +22,7 @@ import numpy as np
 from mujoco import mjx
 
 from opgen_jax.evaluate.config import PhysicsConfig
-from opgen_jax.evaluate.physics import PhysicsScene
+from opgen_jax.evaluate.physics.scene import PhysicsScene
 from opgen_jax.world.task import Task
 
 __all__ = ["check_skill_mjx", "mjx_model"]
