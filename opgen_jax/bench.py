@@ -1,8 +1,8 @@
 """`opgen bench`: every stage's benchmark, warm-up excluded, medians of repeats, device printed.
 
-The measuring functions live beside the code they measure (`world.render.bench_render`,
-`evaluate.bench.bench_rollouts`) or in `experiments/bench/` (radiance field, ATG, policy, physics), which
-is loaded from the source checkout.
+The measuring functions live beside the code they measure (`evaluate.bench.bench_rollouts`) or in
+`experiments/bench/` (GT renderer, radiance field, ATG, policy, physics), which is loaded from the
+source checkout.
 """
 
 from __future__ import annotations
@@ -31,8 +31,7 @@ def _from_experiments(module: str, fn: str) -> Callable:
 
 
 def _render(small: bool) -> dict:
-    from opgen_jax.world.render import bench_render
-
+    bench_render = _from_experiments("render_bench", "bench_render")
     out = {"gt_1000_cameras": bench_render(n_cameras=200 if small else 1000, repeats=3 if small else 5)}
     if not small:
         out["gt_20000_cameras"] = bench_render(n_cameras=20000, repeats=3)

@@ -34,6 +34,7 @@ __all__ = [
     "difference",
     "build_mesh",
     "face_colors",
+    "textured_bumpy_sphere",
 ]
 
 Painter = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -259,3 +260,29 @@ def face_colors(mesh: trimesh.Trimesh) -> np.ndarray:
         visual = visual.to_color()
     vc = np.asarray(visual.vertex_colors, np.float64)[:, :3] / 255.0
     return vc[np.asarray(mesh.faces)].mean(axis=1)
+
+
+def textured_bumpy_sphere(subdivisions: int = 5) -> trimesh.Trimesh:
+    """A bumpy sphere of radius ~5 cm centred 6 cm above the table, with a spherical UV texture
+    (checker and gradients): a textured test and benchmark object (subdivisions 5: 20480 faces).
+
+    Args:
+      subdivisions: icosphere subdivisions (20 * 4**subdivisions faces).
+
+    Returns:
+      A `trimesh.Trimesh` with `TextureVisuals` (UVs and a 512x256 image).
+    """
+    from PIL import Image
+
+    mesh = trimesh.creation.icosphere(subdivisions=subdivisions, radius=0.05)
+    v = np.asarray(mesh.vertices)
+    d = v / np.linalg.norm(v, axis=1, keepdims=True)
+    theta = np.arccos(np.clip(d[:, 2], -1, 1))
+    phi = np.arctan2(d[:, 1], d[:, 0])
+    r = 0.05 * (1.0 + 0.12 * np.sin(3 * theta) * np.cos(4 * phi))
+    verts = d * r[:, None] + np.array([0.0, 0.0, 0.06])
+    uv = np.stack([(phi + np.pi) / (2 * np.pi), 1.0 - theta / np.pi], axis=1)
+    yy, xx = np.mgrid[0:256, 0:512]
+    img = np.stack([(xx // 32 + yy // 32) % 2 * 180 + 40, xx / 2, 255 - yy], axis=-1).astype(np.uint8)
+    vis = trimesh.visual.TextureVisuals(uv=uv, image=Image.fromarray(img))
+    return trimesh.Trimesh(verts, mesh.faces, visual=vis, process=False)

@@ -21,7 +21,6 @@ Appearance model (documented here because generators and tests rely on it):
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 
@@ -44,7 +43,6 @@ __all__ = [
     "render",
     "render_segmented",
     "render_warp",
-    "bench_render",
 ]
 
 NEUTRAL_GREY = 0.6
@@ -438,96 +436,6 @@ def render_warp(
     depth = _wr.to_jax(bufs[1])[:m].reshape(N, H, W)
     ids = _wr.to_jax(bufs[2])[:m].reshape(N, H, W)
     return RenderOutput(rgb=rgb, depth=depth, mask=ids == 0, object_id=ids)
-
-
-def _bench_object(n_subdiv: int = 5) -> trimesh.Trimesh:
-    """A bumpy ~20k-triangle sphere (icosphere subdiv 5: 20480 faces) with a spherical UV texture."""
-    from PIL import Image
-
-    mesh = trimesh.creation.icosphere(subdivisions=n_subdiv, radius=0.05)
-    v = np.asarray(mesh.vertices)
-    d = v / np.linalg.norm(v, axis=1, keepdims=True)
-    theta = np.arccos(np.clip(d[:, 2], -1, 1))
-    phi = np.arctan2(d[:, 1], d[:, 0])
-    r = 0.05 * (1.0 + 0.12 * np.sin(3 * theta) * np.cos(4 * phi))
-    verts = d * r[:, None] + np.array([0.0, 0.0, 0.06])
-    uv = np.stack([(phi + np.pi) / (2 * np.pi), 1.0 - theta / np.pi], axis=1)
-    yy, xx = np.mgrid[0:256, 0:512]
-    img = np.stack([(xx // 32 + yy // 32) % 2 * 180 + 40, xx / 2, 255 - yy], axis=-1).astype(np.uint8)
-    vis = trimesh.visual.TextureVisuals(uv=uv, image=Image.fromarray(img))
-    return trimesh.Trimesh(verts, mesh.faces, visual=vis, process=False)
-
-
-def bench_render(n_cameras: int = 1000, repeats: int = 5, device: str | None = None, size: int = 64) -> dict:
-    """Times `render` (host outputs), `render_segmented` (host segmented rgb, the dataset stage's path)
-    and `render_warp` (device outputs) on a ~20k-triangle textured object.
-
-    Cameras look at the object from a seeded random spread of positions (radius 0.15-0.3 m, above the
-    table). The first call (kernel compile, BVH warm-up) is excluded; the median of `repeats` is reported.
-
-    Returns:
-      dict with device, n_cameras, size, n_faces, rays, median seconds and rays/s of the three paths.
-    """
-    import jax
-
-    from opgen_jax.geometry.se3 import look_at
-
-    device = device or _wr.default_device()
-    scene = build_scene(_bench_object(), table=True, device=device)
-    rng = np.random.default_rng(0)
-    az = rng.uniform(0, 2 * np.pi, n_cameras)
-    el = rng.uniform(np.deg2rad(15), np.deg2rad(75), n_cameras)
-    rad = rng.uniform(0.15, 0.3, n_cameras)
-    eye = np.stack([rad * np.cos(el) * np.cos(az), rad * np.cos(el) * np.sin(az), rad * np.sin(el)], 1)
-    target = np.array([0.0, 0.0, 0.06]) + rng.normal(0, 0.01, (n_cameras, 3))
-    poses = np.asarray(look_at(eye, target).wxyz_xyz)
-    cams = Cameras(poses=poses, intrinsics=Intrinsics.from_fov(60, size, size))
-
-    def timed(fn) -> list[float]:
-        fn()  # warm-up: compile and first launch
-        out = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            fn()
-            out.append(time.perf_counter() - t0)
-        return out
-
-    def host():
-        render(scene, cams)
-
-    def segmented():
-        render_segmented(scene, cams)
-
-    def dev():
-        o = render_warp(scene, cams, to_jax=False)
-        _wr.synchronize(device)
-        return o
-
-    t_host = timed(host)
-    t_seg = timed(segmented)
-    t_dev = timed(dev)
-    rays = n_cameras * size * size
-    mask_frac = float(render(scene, Cameras(poses=poses[:16], intrinsics=cams.intrinsics)).mask.mean())
-    res = {
-        "device": device,
-        "device_name": _wr.device_name(device),
-        "jax_backend": jax.default_backend(),
-        "n_cameras": n_cameras,
-        "size": size,
-        "n_faces": int(len(scene.face_object_id)),
-        "rays": rays,
-        "object_pixel_fraction": mask_frac,
-        "host_median_s": float(np.median(t_host)),
-        "host_rays_per_s": rays / float(np.median(t_host)),
-        "segmented_median_s": float(np.median(t_seg)),
-        "segmented_rays_per_s": rays / float(np.median(t_seg)),
-        "device_median_s": float(np.median(t_dev)),
-        "device_rays_per_s": rays / float(np.median(t_dev)),
-        "host_times_s": t_host,
-        "segmented_times_s": t_seg,
-        "device_times_s": t_dev,
-    }
-    return res
 
 
 def render_devices(device: str) -> list[str]:

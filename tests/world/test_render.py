@@ -13,7 +13,8 @@ from PIL import Image
 from opgen_jax.errors import AssetError, ConfigError
 from opgen_jax.geometry.cameras import Cameras, Intrinsics, pixel_rays
 from opgen_jax.geometry.se3 import look_at
-from opgen_jax.world.render import _bench_object, build_scene, render, render_segmented, render_warp
+from opgen_jax.world.assets import textured_bumpy_sphere
+from opgen_jax.world.render import build_scene, render, render_segmented, render_warp
 
 K = Intrinsics.from_fov(60, 64, 64)
 # CPU by default (CI); OPGEN_TEST_WARP_DEVICE=cuda:0 runs the same oracles on the GPU machine.
@@ -346,7 +347,7 @@ def segmented_scene():
     """Textured bumpy sphere (object 0) partly hidden behind a box (extra 1), on the table."""
     extra = trimesh.creation.box(extents=[0.03, 0.03, 0.08])
     extra.apply_translation([0.09, 0.0, 0.04])
-    return build_scene(_bench_object(n_subdiv=3), [extra], table=True, device=DEVICE)
+    return build_scene(textured_bumpy_sphere(subdivisions=3), [extra], table=True, device=DEVICE)
 
 
 SEG_K = Intrinsics.from_fov(60, 32, 24)  # non-square, small: 7 cameras in 4 launches stay fast
@@ -439,3 +440,14 @@ def test_render_segmented_split_over_scene_copies_equals_one_render():
     with pytest.raises(ValueError, match="no scenes"):
         render_segmented_split([], cams)
     assert render_devices("cpu") == ["cpu"] and render_devices("cuda:1") == ["cuda:1"]
+
+
+def test_render_bench_smoke():
+    """`opgen bench`'s render stage (experiments/bench/render_bench.py) on a few tiny images."""
+    from opgen_jax.bench import _from_experiments
+
+    res = _from_experiments("render_bench", "bench_render")(n_cameras=3, repeats=2, device=DEVICE, size=16)
+    assert res["device"] == DEVICE and res["rays"] == 3 * 16 * 16 and res["n_faces"] == 20480
+    assert 0.0 < res["object_pixel_fraction"] < 1.0
+    for path in ("host", "segmented", "device"):
+        assert len(res[f"{path}_times_s"]) == 2 and res[f"{path}_rays_per_s"] > 0
