@@ -18,7 +18,8 @@ from opgen_jax.evaluate.rollout import (
     rollout,
 )
 from opgen_jax.evaluate.simulator import Observation, Simulator
-from opgen_jax.evaluate.starts import aim_cameras, eval_starts, start_azimuths_deg
+from opgen_jax.evaluate.starts import eval_starts, start_azimuths_deg
+from opgen_jax.geometry import aim_cameras  # re-exported: the start sets' aim
 
 __all__ = [
     "SIMULATORS",

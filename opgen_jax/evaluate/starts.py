@@ -4,51 +4,14 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-import jaxlie
 import numpy as np
 
 from opgen_jax.errors import ConfigError
 from opgen_jax.evaluate.config import START_SETS
-from opgen_jax.geometry import as_se3, look_at, perturb_rotation
+from opgen_jax.geometry import aim_cameras, as_se3, perturb_rotation
 from opgen_jax.world.task import Task, default_T_eef_cam
 
-__all__ = ["eval_starts", "start_azimuths_deg", "aim_cameras"]
-
-
-def _aim_one(pose: jax.Array, target: jax.Array, T_eef_cam: jax.Array, iters: int) -> jax.Array:
-    T_ec = jaxlie.SE3(T_eef_cam)
-    for _ in range(iters):
-        cam = (jaxlie.SE3(pose) @ T_ec).translation()
-        rot = (look_at(cam, target) @ T_ec.inverse()).rotation()
-        pose = jnp.concatenate([rot.wxyz, pose[4:7]])
-    return pose
-
-
-@jax.jit
-def _aim_batch(poses, target, T_eef_cam):
-    return jax.vmap(lambda p: _aim_one(p, target, T_eef_cam, 5))(poses)
-
-
-def aim_cameras(poses: np.ndarray, target: np.ndarray, T_eef_cam: np.ndarray) -> np.ndarray:
-    """Batched `opgen_jax.world.demonstrator.aim_camera` (the same 5 fixed-point iterations, vmapped and
-    jitted; the batch is padded to a multiple of 64 so that every set size shares a compilation).
-
-    Args:
-      poses: `(n, 7)` wxyz_xyz EEF poses (only the positions matter).
-      target: `(3,)` point the wrist cameras must look at.
-      T_eef_cam: `(7,)` calibration.
-
-    Returns:
-      `(n, 7)` float64 poses, rotated about their own origins.
-    """
-    poses = np.asarray(poses, np.float32).reshape(-1, 7)
-    n = len(poses)
-    if n == 0:
-        return np.zeros((0, 7))
-    padded = np.concatenate([poses, np.repeat(poses[:1], -n % 64, axis=0)])
-    out = _aim_batch(jnp.asarray(padded), jnp.asarray(np.asarray(target, np.float32)),
-                     jnp.asarray(np.asarray(T_eef_cam, np.float32)))
-    return np.asarray(out, np.float64)[:n]
+__all__ = ["eval_starts", "start_azimuths_deg"]
 
 
 def eval_starts(

@@ -8,7 +8,7 @@ from opgen_jax.generation.config import (
     PcdConfig,
     ScanConfig,
 )
-from opgen_jax.generation.metrics import chamfer, psnr, ssim, view_metrics
+from opgen_jax.generation.metrics import psnr, ssim, view_metrics
 from opgen_jax.generation.protocol import (
     Generator,
     composite,
@@ -43,7 +43,6 @@ __all__ = [
     "view_metrics",
     "psnr",
     "ssim",
-    "chamfer",
     "run_generation",
     "save_views",
     "load_views",

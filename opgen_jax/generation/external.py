@@ -32,8 +32,9 @@ import numpy as np
 
 from opgen_jax.errors import ConfigError, GeneratorError
 from opgen_jax.generation.config import ExternalConfig
-from opgen_jax.generation.protocol import Generator, cam_to_world, register_generator
+from opgen_jax.generation.protocol import Generator, register_generator
 from opgen_jax.geometry import Cameras, Views
+from opgen_jax.geometry.host import pose_to_matrix
 
 __all__ = ["write_inputs", "read_outputs", "run_external", "make_external"]
 
@@ -54,8 +55,8 @@ def write_inputs(in_dir: str | Path, inputs: Views, queries: Cameras) -> None:
     for i in range(len(inputs)):
         _write_png(d / "images" / f"{i:03d}.png", np.asarray(inputs.images[i]))
         _write_png(d / "masks" / f"{i:03d}.png", np.asarray(inputs.masks[i], np.uint8) * 255)
-    np.save(d / "poses.npy", cam_to_world(np.asarray(inputs.cameras.poses)))
-    np.save(d / "query_poses.npy", cam_to_world(np.asarray(queries.poses)))
+    np.save(d / "poses.npy", pose_to_matrix(np.asarray(inputs.cameras.poses)))
+    np.save(d / "query_poses.npy", pose_to_matrix(np.asarray(queries.poses)))
     (d / "intrinsics.json").write_text(json.dumps(
         {"inputs": inputs.cameras.intrinsics.to_dict(), "queries": queries.intrinsics.to_dict()}, indent=2))
 

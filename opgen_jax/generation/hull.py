@@ -86,9 +86,9 @@ class HullModel:
 
 def estimate_center(views: Views) -> np.ndarray:
     """Least-squares point nearest to all the input cameras' optical axes (they look at the object)."""
-    from opgen_jax.generation.protocol import cam_to_world
+    from opgen_jax.geometry.host import pose_to_matrix
 
-    T = cam_to_world(np.asarray(views.cameras.poses))
+    T = pose_to_matrix(np.asarray(views.cameras.poses))
     A, b = np.zeros((3, 3)), np.zeros(3)
     for Ti in T:
         d = Ti[:3, 2]

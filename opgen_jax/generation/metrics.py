@@ -7,7 +7,7 @@ from skimage.metrics import structural_similarity
 
 from opgen_jax.generation.spiral import azimuth_deg
 
-__all__ = ["psnr", "ssim", "ssim_object", "azimuth_bins", "view_metrics", "chamfer"]
+__all__ = ["psnr", "ssim", "ssim_object", "azimuth_bins", "view_metrics"]
 
 _MAX_PSNR = 100.0  # identical images: finite, so JSON stays numeric
 
@@ -129,22 +129,3 @@ def view_metrics(
         out["psnr_opposite"] = out["psnr_by_azimuth"][n_bins // 2]
     return out
 
-
-def chamfer(mesh_a, mesh_b, n_points: int = 20000, seed: int = 0) -> float:
-    """Symmetric Chamfer distance (m): mean of the two mean nearest-neighbour distances between
-    `n_points` surface samples of each mesh (trimesh sampling, scipy cKDTree).
-
-    Uses `opgen_jax.mesh.chamfer_distance` when that module provides it.
-    """
-    try:
-        from opgen_jax.mesh import chamfer_distance  # type: ignore[attr-defined]
-    except ImportError:
-        chamfer_distance = None
-    if chamfer_distance is not None:
-        return float(chamfer_distance(mesh_a, mesh_b))
-    import trimesh
-    from scipy.spatial import cKDTree
-
-    a, _ = trimesh.sample.sample_surface(mesh_a, n_points, seed=seed)
-    b, _ = trimesh.sample.sample_surface(mesh_b, n_points, seed=seed + 1)
-    return float(0.5 * (cKDTree(b).query(a)[0].mean() + cKDTree(a).query(b)[0].mean()))

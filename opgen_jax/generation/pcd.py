@@ -8,8 +8,9 @@ from scipy.spatial import cKDTree
 
 from opgen_jax.errors import GeneratorError
 from opgen_jax.generation.config import PcdConfig
-from opgen_jax.generation.protocol import Generator, cam_to_world, project, register_generator
+from opgen_jax.generation.protocol import Generator, project, register_generator
 from opgen_jax.geometry import Cameras, Views
+from opgen_jax.geometry.host import pose_to_matrix
 
 __all__ = ["back_project", "remove_outliers", "splat", "make_pcd"]
 
@@ -26,7 +27,7 @@ def back_project(views: Views) -> tuple[np.ndarray, np.ndarray]:
     if views.depth is None:
         raise GeneratorError("generator 'pcd' needs RGB-D inputs: the demo has no depth (record it with depth)")
     intr = views.cameras.intrinsics
-    T = cam_to_world(np.asarray(views.cameras.poses))
+    T = pose_to_matrix(np.asarray(views.cameras.poses))
     depth = np.asarray(views.depth, np.float64)
     sel = np.asarray(views.masks, bool) & (depth > 0)
     n, v, u = np.nonzero(sel)

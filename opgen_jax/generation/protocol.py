@@ -7,17 +7,16 @@ from typing import NamedTuple
 
 import jax
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from opgen_jax.errors import ConfigError
 from opgen_jax.geometry import Cameras, Intrinsics, Views
+from opgen_jax.geometry.host import pose_to_matrix
 
 __all__ = [
     "Generator",
     "register_generator",
     "get_generator",
     "generator_names",
-    "cam_to_world",
     "project",
     "composite",
     "nearest_views",
@@ -85,16 +84,6 @@ def get_generator(name: str, cfg, *, task=None, device: str | None = None) -> Ge
     return _REGISTRY[name](cfg, task=task, device=device)
 
 
-def cam_to_world(poses: np.ndarray) -> np.ndarray:
-    """`(N, 7)` wxyz_xyz `T_world_cam` -> `(N, 4, 4)` float64 camera-to-world matrices (OpenCV)."""
-    poses = np.asarray(poses, np.float64).reshape(-1, 7)
-    T = np.tile(np.eye(4), (len(poses), 1, 1))
-    if len(poses):
-        T[:, :3, :3] = Rotation.from_quat(poses[:, :4], scalar_first=True).as_matrix()
-        T[:, :3, 3] = poses[:, 4:7]
-    return T
-
-
 def project(points: np.ndarray, poses: np.ndarray, intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
     """Pinhole projection of world points into every camera.
 
@@ -107,7 +96,7 @@ def project(points: np.ndarray, poses: np.ndarray, intrinsics: Intrinsics) -> tu
       uv `(N, P, 2)` continuous pixel coordinates (pixel centres at integer + 0.5), z `(N, P)`
       depth along the optical axis (<= 0 behind the camera).
     """
-    T = cam_to_world(poses)
+    T = pose_to_matrix(np.reshape(poses, (-1, 7)))
     R, t = T[:, :3, :3], T[:, :3, 3]
     p_cam = np.einsum("nji,npj->npi", R, np.asarray(points, np.float64)[None] - t[:, None])
     z = p_cam[..., 2]

@@ -12,13 +12,14 @@ import numpy as np
 from opgen_jax.demo import Demo
 from opgen_jax.errors import ConfigError
 from opgen_jax.generation.config import GenerationConfig
-from opgen_jax.generation.metrics import chamfer, view_metrics
+from opgen_jax.generation.metrics import view_metrics
 from opgen_jax.generation.oracle import gt_renderer
 from opgen_jax.generation.protocol import Generator, composite, get_generator, nearest_views
 from opgen_jax.generation.select import input_views, select_input_frames
 from opgen_jax.generation.spiral import mean_azimuth_deg, ring_scan, spiral_queries
 from opgen_jax.geometry import Cameras, Views
 from opgen_jax.io import atomic_path, write_json
+from opgen_jax.mesh import chamfer_distance
 
 __all__ = [
     "run_generation",
@@ -203,7 +204,7 @@ def run_generation(
             hull_mesh.export(str(tmp), file_type="obj")
         paths["hull_mesh"] = str(out_dir / "hull_mesh.obj")
         result["hull_watertight"] = bool(hull_mesh.is_watertight)
-        result["hull_chamfer_m"] = chamfer(hull_mesh, task.mesh)
+        result["hull_chamfer_m"] = chamfer_distance(hull_mesh, task.mesh)
 
     renderer = cfg.metrics_renderer
     if renderer == "auto":

@@ -1,13 +1,19 @@
-"""Pinhole cameras and posed view sets: the input and output of every renderer and generator."""
+"""Pinhole cameras and posed view sets (the input and output of every renderer and generator), and
+aiming an EEF's wrist camera at a point."""
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
+import jaxlie
 import numpy as np
 from flax import struct
 
-__all__ = ["Intrinsics", "Cameras", "Views", "pixel_rays"]
+from opgen_jax.geometry.se3 import look_at
+
+__all__ = ["Intrinsics", "Cameras", "Views", "pixel_rays", "aim_camera", "aim_cameras"]
 
 
 @struct.dataclass
@@ -93,8 +99,6 @@ def pixel_rays(intrinsics: Intrinsics, T_world_cam: jax.Array) -> tuple[jax.Arra
       origins `(*, H, W, 3)`, directions `(*, H, W, 3)` (unit length), and the rays' z-component in
       the camera frame is folded into the directions so that `depth = t * dir_cam_z`.
     """
-    import jaxlie
-
     H, W = intrinsics.height, intrinsics.width
     u = (jnp.arange(W, dtype=jnp.float32) + 0.5 - intrinsics.cx) / intrinsics.fx
     v = (jnp.arange(H, dtype=jnp.float32) + 0.5 - intrinsics.cy) / intrinsics.fy
@@ -106,3 +110,64 @@ def pixel_rays(intrinsics: Intrinsics, T_world_cam: jax.Array) -> tuple[jax.Arra
     dirs = jnp.einsum("...ij,hwj->...hwi", R, d_cam)
     origins = jnp.broadcast_to(T.translation()[..., None, None, :], dirs.shape)
     return origins, dirs
+
+
+def _aim(pose: jax.Array, target: jax.Array, T_eef_cam: jax.Array, iters: int) -> jax.Array:
+    """The fixed-point aim of one `(7,)` float32 EEF pose (see `aim_camera`); eager or traced."""
+    T_ec = jaxlie.SE3(T_eef_cam)
+    for _ in range(iters):
+        cam = (jaxlie.SE3(pose) @ T_ec).translation()
+        rot = (look_at(cam, target) @ T_ec.inverse()).rotation()
+        pose = jnp.concatenate([rot.wxyz, pose[4:7]])
+    return pose
+
+
+@functools.partial(jax.jit, static_argnames="iters")
+def _aim_batch(poses: jax.Array, target: jax.Array, T_eef_cam: jax.Array, iters: int = 5) -> jax.Array:
+    return jax.vmap(lambda p: _aim(p, target, T_eef_cam, iters))(poses)
+
+
+def aim_camera(pose: np.ndarray, target: np.ndarray, T_eef_cam: np.ndarray, iters: int = 5) -> np.ndarray:
+    """Rotates an EEF pose about its own origin so that its wrist camera looks at `target`, the
+    world up shown upwards (`look_at`).
+
+    The camera centre moves with the rotation (it is offset from the EEF origin), so the aim is
+    refined by a few fixed-point iterations; 5 bring it well under a millimetre at arm's length.
+    Computed in float32 (the position only enters through the camera centre), op by op.
+
+    Args:
+      pose: `(7,)` wxyz_xyz `T_world_eef` (only the position matters).
+      target: `(3,)` world point.
+      T_eef_cam: `(7,)` wrist-camera calibration.
+      iters: fixed-point iterations.
+
+    Returns:
+      `(7,)` float64 pose: the new rotation, the position as given.
+    """
+    out = np.array(pose, np.float64)
+    aimed = _aim(jnp.asarray(out, jnp.float32), jnp.asarray(np.asarray(target), jnp.float32),
+                 jnp.asarray(T_eef_cam, jnp.float32), iters)
+    out[:4] = np.asarray(aimed[:4])
+    return out
+
+
+def aim_cameras(poses: np.ndarray, target: np.ndarray, T_eef_cam: np.ndarray) -> np.ndarray:
+    """Batched `aim_camera` (the same 5 fixed-point iterations, vmapped and jitted; the batch is
+    padded to a multiple of 64 so that every set size shares a compilation).
+
+    Args:
+      poses: `(n, 7)` wxyz_xyz EEF poses (only the positions matter).
+      target: `(3,)` point the wrist cameras must look at.
+      T_eef_cam: `(7,)` calibration.
+
+    Returns:
+      `(n, 7)` float64 poses, rotated about their own origins (positions rounded to float32).
+    """
+    poses = np.asarray(poses, np.float32).reshape(-1, 7)
+    n = len(poses)
+    if n == 0:
+        return np.zeros((0, 7))
+    padded = np.concatenate([poses, np.repeat(poses[:1], -n % 64, axis=0)])
+    out = _aim_batch(jnp.asarray(padded), jnp.asarray(np.asarray(target, np.float32)),
+                     jnp.asarray(np.asarray(T_eef_cam, np.float32)))
+    return np.asarray(out, np.float64)[:n]

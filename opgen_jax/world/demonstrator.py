@@ -18,10 +18,11 @@ import jaxlie
 import numpy as np
 
 from opgen_jax.demo.demo import GRIPPER_RADIUS, Demo, label_actions
-from opgen_jax.geometry import Cameras, Intrinsics, as_se3, look_at, perturb_rotation, slerp
+from opgen_jax.geometry import Cameras, Intrinsics, aim_camera, as_se3, perturb_rotation, slerp
 from opgen_jax.world.task import Task
+from opgen_jax.world.tasks.skills import min_jerk
 
-__all__ = ["DemoConfig", "aim_camera", "demo_start_pose", "scripted_eef_poses", "record_demo", "min_jerk"]
+__all__ = ["DemoConfig", "demo_start_pose", "scripted_eef_poses", "record_demo"]
 
 
 @dataclasses.dataclass
@@ -51,17 +52,6 @@ class DemoConfig:
     T_eef_cam: list[float] | None = None
 
 
-def min_jerk(s: np.ndarray) -> np.ndarray:
-    """Minimum-jerk time scaling 10s^3 - 15s^4 + 6s^5 on [0, 1]."""
-    return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
-
-
-def _eef_looking_at(cam_eye_world: np.ndarray, target: np.ndarray, T_eef_cam: np.ndarray) -> np.ndarray:
-    """EEF pose (wxyz_xyz) whose camera sits at `cam_eye_world` and looks at `target`."""
-    T_world_cam = look_at(jnp.asarray(cam_eye_world), jnp.asarray(target))
-    return np.asarray((T_world_cam @ as_se3(jnp.asarray(T_eef_cam, jnp.float32)).inverse()).wxyz_xyz)
-
-
 def demo_start_pose(key: jax.Array, task: Task, cfg: DemoConfig, T_eef_cam: np.ndarray) -> np.ndarray:
     """A start EEF pose on the demo side of the task's workspace, the camera on the object."""
     k_az, k_r, k_el, k_rot = jax.random.split(key, 4)
@@ -73,20 +63,6 @@ def demo_start_pose(key: jax.Array, task: Task, cfg: DemoConfig, T_eef_cam: np.n
     eye = c + r * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
     pose = aim_camera(np.concatenate([[1.0, 0.0, 0.0, 0.0], eye]), c, T_eef_cam)
     return np.asarray(perturb_rotation(k_rot, as_se3(jnp.asarray(pose, jnp.float32)), cfg.rotation_noise_deg).wxyz_xyz)
-
-
-def aim_camera(pose: np.ndarray, target: np.ndarray, T_eef_cam: np.ndarray, iters: int = 5) -> np.ndarray:
-    """Rotates an EEF pose about its own origin so that its wrist camera looks at `target`.
-
-    The camera centre moves with the rotation (it is offset from the EEF origin), so the aim is
-    refined by a few fixed-point iterations; 5 bring it well under a millimetre at arm's length.
-    """
-    pose = np.array(pose, np.float64)
-    T_ec = as_se3(jnp.asarray(T_eef_cam, jnp.float32))
-    for _ in range(iters):
-        cam = np.asarray((as_se3(jnp.asarray(pose, jnp.float32)) @ T_ec).translation())
-        pose[:4] = _eef_looking_at(cam, target, T_eef_cam)[:4]
-    return pose
 
 
 def scripted_eef_poses(key: jax.Array, task: Task, cfg: DemoConfig, T_eef_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:

@@ -29,6 +29,7 @@ import trimesh
 
 from opgen_jax.errors import AssetError, ConfigError
 from opgen_jax.geometry.cameras import Cameras, Intrinsics, Views
+from opgen_jax.geometry.host import quat_to_rotation
 from opgen_jax.world import _warp_render as _wr
 
 __all__ = [
@@ -251,8 +252,6 @@ def build_scene(
 
 def _camera_arrays(cameras: Cameras) -> tuple[np.ndarray, np.ndarray]:
     """`(N, 3, 3)` camera-to-world rotations and `(N, 3)` centres from wxyz_xyz poses."""
-    from scipy.spatial.transform import Rotation
-
     poses = np.asarray(cameras.poses, dtype=np.float64)
     if poses.ndim != 2 or poses.shape[1] != 7:
         raise ValueError(f"cameras.poses must have shape (N, 7) wxyz_xyz, got {poses.shape}")
@@ -261,7 +260,7 @@ def _camera_arrays(cameras: Cameras) -> tuple[np.ndarray, np.ndarray]:
     if len(poses) == 0:
         return np.zeros((0, 3, 3)), np.zeros((0, 3))
     # scipy normalises the quaternions, so slightly denormalised poses from float32 maths are fine.
-    R = Rotation.from_quat(poses[:, :4], scalar_first=True).as_matrix()
+    R = quat_to_rotation(poses[:, :4])
     return R, poses[:, 4:]
 
 

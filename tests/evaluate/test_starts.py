@@ -5,9 +5,8 @@ import numpy as np
 import pytest
 
 from opgen_jax.errors import ConfigError
-from opgen_jax.evaluate.starts import aim_cameras, eval_starts, start_azimuths_deg
+from opgen_jax.evaluate.starts import eval_starts, start_azimuths_deg
 from opgen_jax.geometry import as_se3, optical_axis_distance
-from opgen_jax.world.demonstrator import aim_camera
 from opgen_jax.world.task import default_T_eef_cam
 from opgen_jax.world.tasks import get_task
 
@@ -54,16 +53,6 @@ def test_deterministic_per_seed(task):
     assert not np.allclose(a[:, 4:], eval_starts(task, N, "omni", seed=7)[:, 4:])
     # the first n of a larger set are not required to match, but the same n must
     np.testing.assert_array_equal(eval_starts(task, 5, "omni", seed=1), eval_starts(task, 5, "omni", seed=1))
-
-
-def test_aim_cameras_matches_demonstrator(task):
-    poses = eval_starts(task, 3, "omni", seed=2)
-    T = default_T_eef_cam()
-    ref = np.stack([aim_camera(p, task.object_center, T) for p in poses])
-    got = aim_cameras(poses, task.object_center, T)
-    # same rotation up to the quaternion sign
-    dots = np.abs(np.sum(ref[:, :4] * got[:, :4], axis=1))
-    np.testing.assert_allclose(dots, 1.0, atol=1e-5)
 
 
 def test_bad_set_name(task):

@@ -7,9 +7,10 @@ import trimesh
 
 from opgen_jax.generation import GenerationConfig, HullConfig, get_generator
 from opgen_jax.generation.hull import estimate_center, hull_model, mirror_normal
-from opgen_jax.generation.metrics import chamfer, psnr
+from opgen_jax.generation.metrics import psnr
 from opgen_jax.generation.spiral import cameras_on_sphere
 from opgen_jax.geometry import Intrinsics
+from opgen_jax.mesh import chamfer_distance
 from opgen_jax.world.render import build_scene, render
 from tests.generation.scene import box_mesh
 
@@ -39,7 +40,7 @@ def test_carve_contains_the_true_surface_and_is_watertight(box_inputs):
         assert m.contains(pts).mean() >= 0.95, sym  # the box is symmetric about the mirror plane
         assert m.mesh.is_watertight
         assert not m.contains(np.array([[0.0, 0.0, -0.01], [0.0, 0.0, 0.2]])).any()  # table, empty air
-    cd = chamfer(m.mesh, box)
+    cd = chamfer_distance(m.mesh, box)
     print(f"hull chamfer to the true box: {cd * 1000:.1f} mm")
     assert cd < 0.01
 
@@ -49,7 +50,7 @@ def test_symmetry_trims_the_unseen_back(box_inputs):
     raw = hull_model(views, HullConfig(resolution=48, symmetry="none"), center=CENTER, device="cpu")
     sym = hull_model(views, HullConfig(resolution=48, symmetry="mirror_view"), center=CENTER, device="cpu")
     assert sym.occupancy.sum() < raw.occupancy.sum()
-    assert chamfer(sym.mesh, box) < chamfer(raw.mesh, box)
+    assert chamfer_distance(sym.mesh, box) < chamfer_distance(raw.mesh, box)
     n = mirror_normal(views, CENTER, "mirror_view")
     np.testing.assert_allclose(n, [0.0, 1.0, 0.0], atol=0.02)  # views from -y look along +y
     np.testing.assert_allclose(mirror_normal(views, CENTER, "mirror_side"), [-1.0, 0.0, 0.0], atol=0.02)

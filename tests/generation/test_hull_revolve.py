@@ -6,9 +6,10 @@ import trimesh
 
 from opgen_jax.generation import HullConfig
 from opgen_jax.generation.hull import carve, fit_axis, hull_model, render_hull
-from opgen_jax.generation.metrics import chamfer, psnr
+from opgen_jax.generation.metrics import psnr
 from opgen_jax.generation.spiral import cameras_on_sphere
 from opgen_jax.geometry import Cameras, Intrinsics
+from opgen_jax.mesh import chamfer_distance
 from opgen_jax.world.render import build_scene, render
 
 INTR = Intrinsics.from_fov(60, 48, 48)
@@ -43,8 +44,8 @@ def test_revolve_contains_the_surface_and_beats_the_mirror(cylinder_inputs):
     rev = hull_model(views, HullConfig(resolution=48, mask_margin_px=0.0), center=CENTER, device="cpu")
     assert rev.mesh.is_watertight and rev.axis is not None
     assert rev.contains(pts).mean() >= 0.95
-    cd_rev = chamfer(rev.mesh, cyl)
-    cd_mir = chamfer(hull_model(views, HullConfig(resolution=48, symmetry="mirror_view"), center=CENTER,
+    cd_rev = chamfer_distance(rev.mesh, cyl)
+    cd_mir = chamfer_distance(hull_model(views, HullConfig(resolution=48, symmetry="mirror_view"), center=CENTER,
                                 device="cpu").mesh, cyl)
     print(f"cylinder chamfer: revolve {cd_rev * 1000:.1f} mm, mirror {cd_mir * 1000:.1f} mm")
     assert cd_rev < 0.8 * cd_mir and cd_rev < 1.3 * rev.voxel  # conservative carve: about a voxel

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from opgen_jax.demo import compose_actions, load_demo, save_demo, segment_bottleneck
-from opgen_jax.world.demonstrator import DemoConfig, min_jerk, record_demo, scripted_eef_poses
+from opgen_jax.world.demonstrator import DemoConfig, record_demo, scripted_eef_poses
 from opgen_jax.world.task import default_T_eef_cam
+from opgen_jax.world.tasks import min_jerk
 from tests.world.synthetic import box_task
 
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from opgen_jax.geometry.host import matrix_to_pose, pose_to_matrix
 from opgen_jax.world.task import Task
 
 __all__ = ["PhysicsOutcome", "ReplaySchedule", "skill_targets"]
@@ -29,22 +29,6 @@ class PhysicsOutcome:
     condition: str
 
 
-def _se3(q_wxyz: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """`(..., 4, 4)` transforms of `(..., 4)` wxyz quaternions and `(..., 3)` translations."""
-    q = np.asarray(q_wxyz, np.float64)
-    T = np.zeros(q.shape[:-1] + (4, 4))
-    T[..., 3, 3] = 1.0
-    T[..., :3, :3] = Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix().reshape(q.shape[:-1] + (3, 3))
-    T[..., :3, 3] = p
-    return T
-
-
-def _pose7(T: np.ndarray) -> np.ndarray:
-    """`(..., 7)` wxyz_xyz of `(..., 4, 4)` transforms."""
-    q = Rotation.from_matrix(T[..., :3, :3].reshape(-1, 3, 3)).as_quat(scalar_first=True)
-    return np.concatenate([q.reshape(T.shape[:-2] + (4,)), T[..., :3, 3]], -1)
-
-
 def skill_targets(task: Task, stop_pose: np.ndarray) -> np.ndarray:
     """The skill replayed from the stop pose: `E_stop @ (B^-1 S_j)` for every skill pose.
 
@@ -56,10 +40,10 @@ def skill_targets(task: Task, stop_pose: np.ndarray) -> np.ndarray:
       `(..., S, 7)` wxyz_xyz (batched, the same values bit for bit as one pose at a time).
     """
     stop_pose = np.asarray(stop_pose, np.float64)
-    E = _se3(stop_pose[..., :4], stop_pose[..., 4:7])
-    B_inv = np.linalg.inv(_se3(task.bottleneck[:4], task.bottleneck[4:7]))
+    E = pose_to_matrix(stop_pose[..., :7])
+    B_inv = np.linalg.inv(pose_to_matrix(task.bottleneck[:7]))
     S = np.asarray(task.skill.eef_poses, np.float64)
-    return _pose7((E @ B_inv)[..., None, :, :] @ _se3(S[:, :4], S[:, 4:7]))
+    return matrix_to_pose((E @ B_inv)[..., None, :, :] @ pose_to_matrix(S[:, :7]))
 
 
 def _unit(q: np.ndarray) -> np.ndarray:

@@ -14,13 +14,8 @@ import numpy as np
 from opgen_jax.errors import ConfigError
 from opgen_jax.evaluate.config import PhysicsConfig
 from opgen_jax.evaluate.physics.mjcf import CLOSE_TARGET, FINGER_TRAVEL, build_mjcf
-from opgen_jax.evaluate.physics.replay import (
-    PhysicsOutcome,
-    ReplaySchedule,
-    _pose7,
-    _se3,
-    skill_targets,
-)
+from opgen_jax.evaluate.physics.replay import PhysicsOutcome, ReplaySchedule, skill_targets
+from opgen_jax.geometry.host import matrix_to_pose, pose_to_matrix
 from opgen_jax.world.task import Task
 
 __all__ = ["CHECK_IMPLS", "ROLLOUT_CHUNK_BYTES", "PhysicsScene", "check_skill"]
@@ -164,8 +159,8 @@ class PhysicsScene:
         closed0 = float(self.task.skill.gripper[0])
         if self._trash_q is not None:
             part = next(p for p in self.task.physics_parts if p.body == "trash")
-            T = _se3(pose[:4], pose[4:7]) @ _se3(part.quat, part.pos)  # trash given in the EEF frame
-            t7 = _pose7(T)
+            T = pose_to_matrix(pose) @ pose_to_matrix(np.concatenate([part.quat, part.pos]))  # trash in the EEF frame
+            t7 = matrix_to_pose(T)
             d.qpos[self._trash_q : self._trash_q + 3] = t7[4:7]
             d.qpos[self._trash_q + 3 : self._trash_q + 7] = t7[:4]
             if closed0 > 0.5:  # pads on the ball's surface: it is held from the start
