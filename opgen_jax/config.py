@@ -38,7 +38,7 @@ class TaskConfig:
 
 @dataclasses.dataclass
 class GGMPConfig:
-    """The GGMP baseline's render-and-compare search (opgen_jax/baselines/ggmp.py).
+    """The GGMP baseline's render-and-compare search (opgen_jax/baselines/ggmp/).
 
     Attributes:
       n_candidates: coarse start-pose candidates rendered from the generated field.

@@ -1,25 +1,5 @@
-"""GGMP baseline: render-and-compare start-pose estimation on the generated model, ATG plan, open loop.
-
-The paper's GGMP (§IV, Table I) estimates the wrist camera's pose relative to the bottleneck
-(VGGT), plans to the bottleneck on the generated geometry (CuRobo) and executes the plan blind.
-Here the pose comes from render-and-compare against the GENERATED model: candidate wrist cameras
-on a shell around the object, aimed at it, are rendered with the generated model's renderer and
-scored against the first observed image (mask IoU + blurred-mask + colour distance); the best few
-are refined by a shrinking local random search over (azimuth, elevation, log radius, roll, pan,
-tilt). The ATG planner then plans a collision-free path on the generated mesh from the estimated
-EEF pose to the bottleneck, and the policy replays its relative steps `pose6(E_i^-1 E_{i+1})` with
-the gripper open, then commands close. The simulator applies these relative actions to the TRUE
-pose, so any pose-estimation error (a wrong scale of the generated model above all) becomes final
-error, as in the paper.
-
-Episodes. The evaluator (`evaluate.rollout`) calls the policy once per control cycle for the whole
-batch and keeps finished rollouts in the batch. A new episode (pose estimation + planning) starts
-on the first call, after `reset()`, when the batch size changes, when every rollout had finished
-at the previous call (the rollout loop would have ended: the next call belongs to a new start
-set), or when a rollout that had finished sees a different image (finished rollouts are frozen, so
-their images cannot change within an episode). Pass `max_steps` (the evaluator's step limit) so
-that rollouts stopped by the step limit count as finished.
-"""
+"""GGMP's policy: estimate the start pose by render-and-compare, plan on the generated mesh, replay
+the plan open loop (see the package docstring for the method and its episodes)."""
 
 from __future__ import annotations
 
@@ -32,151 +12,25 @@ import jax.numpy as jnp
 import jaxlie
 import numpy as np
 import trimesh
-from scipy.spatial.transform import Rotation
 
 from opgen_jax.atg.config import ATGConfig
 from opgen_jax.atg.planner import PlanContext, linear_paths, plan_batch
 from opgen_jax.atg.starts import sample_starts
-from opgen_jax.atg.trajectories import eval_curve, make_curve, variant_spec
+from opgen_jax.atg.trajectories import variant_spec
+from opgen_jax.baselines.ggmp.estimate import camera_from_params, params_from_camera, pose_scores
+from opgen_jax.baselines.ggmp.plan import plan_actions, where_rows
 from opgen_jax.collision import SDFConfig, bake_sdf, eef_spheres
 from opgen_jax.errors import ConfigError
-from opgen_jax.geometry import Cameras, Intrinsics, look_at, relative, se3_to_pose6
+from opgen_jax.geometry import Cameras, Intrinsics
 from opgen_jax.world.task import Workspace
 
-__all__ = ["GGMPPolicy", "make_ggmp_policy", "camera_from_params", "params_from_camera", "pose_scores"]
+__all__ = ["GGMPPolicy", "make_ggmp_policy"]
 
 # Initial std of the local search per parameter: azimuth, elevation (rad), log radius, roll, pan,
 # tilt (rad). The grid spacing of the coarse stage is ~10 deg in azimuth, so the first steps must
 # reach across a cell.
 _SIGMA0 = np.array([np.deg2rad(6.0), np.deg2rad(4.0), 0.05, np.deg2rad(4.0), np.deg2rad(2.0), np.deg2rad(2.0)],
                    np.float32)
-
-
-# --- camera parametrisation ------------------------------------------------------------------
-
-@jax.jit
-def camera_from_params(params: jax.Array, centre: jax.Array) -> jax.Array:
-    """Wrist-camera poses from shell parameters.
-
-    The camera sits at `centre + r (cos el cos az, cos el sin az, sin el)`, looks at `centre` with
-    world up shown upwards (`look_at`), then turns in its own frame by roll (about +z), pan (about
-    +y) and tilt (about +x). Zero roll/pan/tilt is exactly how the evaluation starts are aimed.
-
-    Args:
-      params: `(*, 6)` [azimuth, elevation (rad), log radius (log m), roll, pan, tilt (rad)].
-      centre: `(3,)` the object centre.
-
-    Returns:
-      `(*, 7)` wxyz_xyz `T_world_cam`.
-    """
-    az, el, logr = params[..., 0], params[..., 1], params[..., 2]
-    r = jnp.exp(logr)[..., None]
-    d = jnp.stack([jnp.cos(el) * jnp.cos(az), jnp.cos(el) * jnp.sin(az), jnp.sin(el)], axis=-1)
-    eye = centre + r * d
-    T0 = look_at(eye, jnp.broadcast_to(centre, eye.shape))
-    local = (jaxlie.SO3.from_z_radians(params[..., 3]) @ jaxlie.SO3.from_y_radians(params[..., 4])
-             @ jaxlie.SO3.from_x_radians(params[..., 5]))
-    return jaxlie.SE3.from_rotation_and_translation(T0.rotation() @ local, eye).wxyz_xyz
-
-
-def params_from_camera(cam_poses: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """Inverse of `camera_from_params` for `(n, 7)` camera poses -> `(n, 6)` (numpy, float64)."""
-    cam_poses = np.asarray(cam_poses, np.float64).reshape(-1, 7)
-    d = cam_poses[:, 4:7] - np.asarray(centre, np.float64)
-    r = np.linalg.norm(d, axis=-1)
-    az = np.arctan2(d[:, 1], d[:, 0])
-    el = np.arcsin(np.clip(d[:, 2] / np.maximum(r, 1e-12), -1.0, 1.0))
-    base = np.concatenate([np.stack([az, el, np.log(r)], 1), np.zeros((len(d), 3))], 1)
-    T0 = jaxlie.SE3(camera_from_params(jnp.asarray(base, jnp.float32), jnp.asarray(centre, jnp.float32)))
-    T = jaxlie.SE3(jnp.asarray(cam_poses, jnp.float32))
-    local = np.asarray((T0.rotation().inverse() @ T.rotation()).as_matrix(), np.float64)
-    # local = Rz(roll) Ry(pan) Rx(tilt): the intrinsic z-y-x Euler angles of the local rotation.
-    roll, pan, tilt = Rotation.from_matrix(local).as_euler("ZYX").T
-    return np.stack([az, el, np.log(r), roll, pan, tilt], axis=1)
-
-
-# --- image scores ------------------------------------------------------------------------------
-
-def _pool(m: jax.Array, k: int) -> jax.Array:
-    H, W = m.shape[-2:]
-    return m.reshape(*m.shape[:-2], H // k, k, W // k, k).mean(axis=(-3, -1))
-
-
-def _score_one(obs: jax.Array, cand: jax.Array, threshold: float, colour_weight: float, blur: int) -> jax.Array:
-    """Distance of one candidate render `(H, W, 3)` u8 to one observation (lower is better)."""
-    o = obs.astype(jnp.float32) / 255.0
-    c = cand.astype(jnp.float32) / 255.0
-    mo = o.max(axis=-1) > threshold
-    mc = c.max(axis=-1) > threshold
-    inter = jnp.sum(mo & mc)
-    union = jnp.sum(mo | mc)
-    iou = jnp.where(union > 0, inter / jnp.maximum(union, 1), 1.0)
-    # IoU is flat once the masks stop overlapping; the pooled masks give the search a wider basin.
-    coarse = jnp.mean(jnp.abs(_pool(mo.astype(jnp.float32), blur) - _pool(mc.astype(jnp.float32), blur)))
-    u = (mo | mc).astype(jnp.float32)
-    colour = jnp.sum(jnp.abs(o - c).mean(axis=-1) * u) / jnp.maximum(jnp.sum(u), 1.0)
-    return (1.0 - iou) + coarse + colour_weight * colour
-
-
-@functools.partial(jax.jit, static_argnames=("threshold", "colour_weight", "blur"))
-def pose_scores(obs: jax.Array, cands: jax.Array, *, threshold: float = 0.03, colour_weight: float = 0.5,
-                blur: int = 4) -> jax.Array:
-    """Render-and-compare scores of candidate renders against observations (lower is better).
-
-    Score = (1 - IoU of the object masks) + mean |pooled masks difference| + colour_weight * mean
-    absolute colour difference over the union of the masks. Masks are pixels brighter than
-    `threshold` (the observations and renders are the object segmented onto black).
-
-    Args:
-      obs: `(B, H, W, 3)` uint8 observations.
-      cands: `(K, H, W, 3)` uint8 candidates shared by all observations, or `(B, K, H, W, 3)`
-        per-observation candidates.
-      threshold: mask threshold on the brightest channel, in [0, 1].
-      colour_weight: weight of the colour term.
-      blur: pooling factor of the coarse mask term (must divide H and W).
-
-    Returns:
-      `(B, K)` scores.
-    """
-    one = functools.partial(_score_one, threshold=threshold, colour_weight=colour_weight, blur=blur)
-    per_k = jax.vmap(one, in_axes=(None, 0))
-    if cands.ndim == 4:  # shared: loop over observations so memory stays (K, H, W, 3)
-        return jax.lax.map(lambda o: per_k(o, cands), obs)
-    return jax.vmap(per_k)(obs, cands)
-
-
-# --- plan -> actions ---------------------------------------------------------------------------
-
-def _path_actions(curve, ctx, cfg, spec, step_m: float, step_rad: float, max_moves: int, horizon: int):
-    """Resamples one planned curve at ~`step_m` / `step_rad` per step; `(max_moves + horizon, 7)`
-    actions (relative moves with g = 0, then close rows `[0, ..., 0, 1]`), the move count and poses."""
-    L = curve.length
-    q = curve.key_rot
-    turn = jnp.sum(jnp.linalg.norm((jaxlie.SO3(q[:-1]).inverse() @ jaxlie.SO3(q[1:])).log(), axis=-1))
-    n = jnp.clip(jnp.ceil(jnp.maximum(L / step_m, turn / step_rad)), 1, max_moves).astype(jnp.int32)
-    j = jnp.arange(max_moves + 1)
-    s = jnp.minimum(j / n, 1.0) * L
-    poses = jax.vmap(lambda sj, i: eval_curve(curve, sj, i, ctx, cfg, spec))(s, j)
-    a6 = se3_to_pose6(relative(jaxlie.SE3(poses[:-1]), jaxlie.SE3(poses[1:])))
-    move = (j[:-1] < n)[:, None]
-    acts = jnp.where(move, jnp.concatenate([a6, jnp.zeros((max_moves, 1))], -1),
-                     jnp.array([0, 0, 0, 0, 0, 0, 1.0]))
-    tail = jnp.broadcast_to(jnp.array([0, 0, 0, 0, 0, 0, 1.0]), (horizon, 7))
-    return jnp.concatenate([acts, tail], 0), n, poses
-
-
-@functools.partial(jax.jit, static_argnames=("cfg", "spec", "max_moves", "horizon"))
-def _plan_actions(positions, omega, starts, goal, keys, ctx, cfg, spec, step_m, step_rad, max_moves, horizon):
-    def one(x, om, s, k):
-        curve = make_curve(x, om, s, goal, k, cfg, spec, ctx)
-        return _path_actions(curve, ctx, cfg, spec, step_m, step_rad, max_moves, horizon)
-
-    return jax.vmap(one)(positions, omega, starts, keys)
-
-
-def _where_rows(mask, a, b):
-    """Per-row `where(mask, a, b)` for batched arrays `(B, ...)`."""
-    return jnp.where(mask.reshape(-1, *[1] * (a.ndim - 1)), a, b)
 
 
 # --- the policy --------------------------------------------------------------------------------
@@ -414,12 +268,12 @@ class GGMPPolicy:
                 again = plan_batch(starts_j, goal, self.sdf, jax.random.split(jax.random.fold_in(k_plan, r + 1), B),
                                    self.ctx, cfg)
                 take = jnp.asarray(~feas & np.asarray(again.feasible))
-                plan = jax.tree.map(functools.partial(_where_rows, take), again, plan)
+                plan = jax.tree.map(functools.partial(where_rows, take), again, plan)
                 feas = np.asarray(plan.feasible)
         else:
             plan = linear_paths(starts_j, goal, cfg)
             feas = np.ones(B, bool)
-        acts, n, poses = _plan_actions(plan.positions, plan.omega, starts_j, goal, jax.random.split(k_curve, B),
+        acts, n, poses = plan_actions(plan.positions, plan.omega, starts_j, goal, jax.random.split(k_curve, B),
                                        self.ctx, cfg, self.spec._replace(plan=True), self.step_m, self.step_rad,
                                        self.max_moves, self.horizon)
         return np.asarray(acts, np.float32), np.asarray(n), np.asarray(poses), feas
