@@ -10,7 +10,10 @@ import os
 import sys
 from pathlib import Path
 
-from opgen_jax.errors import ConfigError, OpgenError
+from opgen_jax.cli_errors import user_error_message
+from opgen_jax.errors import ConfigError
+from opgen_jax.runlock import acquire_run_lock, release_run_lock
+from opgen_jax.validate import prepare_overrides, rewrite_demo_overrides, validate_config
 
 __all__ = ["main", "compose_config", "COMMANDS"]
 
@@ -21,6 +24,7 @@ def _pipeline(cfg):
     from opgen_jax.pipeline import Pipeline, RunDir, resolve_run_dir
 
     run = RunDir(resolve_run_dir(cfg, cfg.method))
+    acquire_run_lock(run.root)  # opgen_jax/runlock.py: a second process on this folder exits 2
     run.write_config(cfg)
     return Pipeline(cfg, run)
 
@@ -61,6 +65,7 @@ def _cmd_train(cfg) -> int:
         p.check_trainable()  # before any process waits on another
         initialize_from_env()
         if is_primary():
+            acquire_run_lock(run.root)
             run.write_config(cfg)
         p.train_processes()
         if is_primary():
@@ -163,6 +168,7 @@ def compose_config(overrides: list[str]):
         raise ConfigError(f"config folder not found: {CONFIG_DIR} (install from a source checkout: "
                           "pip install -e .)")
     register_configs()
+    overrides = prepare_overrides(overrides, CONFIG_DIR)  # opgen_jax/validate.py: demo=<path>, unknown +keys
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
@@ -262,7 +268,7 @@ def multirun(command: str, overrides: list[str]) -> int:
     jobs = expand_sweep(overrides)
     _validate_launcher(overrides)
     for job in jobs:  # fail before any work is done
-        compose_config(job)
+        validate_config(compose_config(job))
     print(f"sweep: {len(jobs)} job(s) of `opgen {command}`")
     import hydra
     from hydra.core.hydra_config import HydraConfig
@@ -302,7 +308,7 @@ def main(argv: list[str] | None = None) -> int:
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(_usage())
         return 0
-    command, overrides = argv[0], argv[1:]
+    command, overrides = argv[0], rewrite_demo_overrides(argv[1:])
     # JAX takes 75 % of a GPU's memory at its first use unless told otherwise; warp shares the card
     # with it, and jobs of a sweep (joblib launcher) may share one card, so allocate on demand
     # (measured: five paper-preset runs side by side on one H100). An explicit setting wins.
@@ -321,6 +327,7 @@ def main(argv: list[str] | None = None) -> int:
             cfg = compose_config([a for a in overrides if "=" in a])
             return _cmd_table(cfg, paths)
         cfg = compose_config(overrides)
+        validate_config(cfg)  # opgen_jax/validate.py: every option, before the run folder is touched
         if command != "train":
             from opgen_jax.distributed import launch_spec
 
@@ -328,9 +335,14 @@ def main(argv: list[str] | None = None) -> int:
                 raise ConfigError(f"opgen {command} runs in one process; only `opgen train` spreads over several "
                                   "(unset OPGEN_COORDINATOR/..., or launch one task: srun -n 1)")
         return COMMANDS[command][0](cfg)
-    except OpgenError as e:
-        print(f"opgen: error: {e}", file=sys.stderr)
+    except Exception as e:  # noqa: BLE001 - user_error_message keeps the traceback of anything else
+        msg = user_error_message(e)  # opgen_jax/cli_errors.py: OpgenError, OSError, damaged files
+        if msg is None:
+            raise
+        print(f"opgen: error: {msg}", file=sys.stderr)
         return 2
+    finally:
+        release_run_lock()
 
 
 if __name__ == "__main__":

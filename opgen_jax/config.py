@@ -73,6 +73,8 @@ class OpgenConfig:
       ggmp: the GGMP baseline's pose search.
       dataset: train on this dataset (zarr/npz in the documented layout) instead of the run's own
         `dataset/dataset.zarr`; the stages before training are then skipped.
+      demo_file: the user's own demonstration (`demo=<path>` on the command line: a .zarr folder
+        or .npz file), used instead of the scripted one (opgen_jax/demo/user.py).
       preset_name: the preset that set the sizes (smoke, cpu, paper; `auto` resolves to one).
       run_dir: output folder; default `runs/<task>-<method>-<timestamp>`.
       seed: master seed; every stage derives its key from it.
@@ -92,6 +94,7 @@ class OpgenConfig:
     eval: EvalConfig = dataclasses.field(default_factory=EvalConfig)
     ggmp: GGMPConfig = dataclasses.field(default_factory=GGMPConfig)
     dataset: str | None = None
+    demo_file: str | None = None
     preset_name: str = "smoke"
     run_dir: str | None = None
     seed: int = 0

@@ -36,12 +36,11 @@ __all__ = [
 
 def warp_device(cfg: OpgenConfig) -> str:
     """The warp device for `cfg.device` ("auto": cuda:0 when CUDA is available)."""
+    from opgen_jax.warp_init import init_warp
+
+    wp = init_warp()  # quiet: no banner, no CUDA-driver line (OPGEN_WARP_VERBOSE=1 shows them)
     if cfg.device == "cpu":
         return "cpu"
-    import warp as wp
-
-    wp.config.quiet = True
-    wp.init()
     if cfg.device.startswith("cuda") or (cfg.device == "auto" and wp.is_cuda_available()):
         return "cuda:0" if cfg.device in ("auto", "cuda") else cfg.device
     return "cpu"
@@ -279,7 +278,9 @@ class Pipeline:
         physics_backend(cfg.eval.physics)  # an unknown eval.physics.backend fails here, not after training
         self._task = None
         k_task = config_key(cfg.task, cfg.seed)
-        k_demo = config_key(k_task, cfg.demo)
+        from opgen_jax.demo.user import user_demo_key
+
+        k_demo = user_demo_key(cfg, run.root, k_task) or config_key(k_task, cfg.demo)
         gen = generator_name(cfg)
         k_gen = config_key(k_demo, gen, cfg.generator if gen else None, cfg.nerf if gen else None, cfg.mesh_resolution)
         k_atg = config_key(k_gen, cfg.sdf, cfg.atg, cfg.augment.num_points, cfg.task)
@@ -302,9 +303,11 @@ class Pipeline:
 
     def demo(self):
         from opgen_jax.demo import load_demo
+        from opgen_jax.demo.user import provide_user_demo
 
-        run_stage(self.run, "demo", self.keys["demo"], ["demo/demo.zarr"],
-                  lambda: stage_demo(self.cfg, self.run), log=self.log)
+        if not provide_user_demo(self.cfg, self.run, self.keys["demo"], log=self.log):
+            run_stage(self.run, "demo", self.keys["demo"], ["demo/demo.zarr"],
+                      lambda: stage_demo(self.cfg, self.run), log=self.log)
         return load_demo(self.run.root / "demo" / "demo.zarr")
 
     def generate(self) -> None:
