@@ -21,11 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
+from opgen_jax.zarr_check import ALL_CHUNKS_ATTR, StoreError, check_zarr_store
+
 __all__ = [
     "atomic_path",
     "write_json",
     "write_replay_buffer",
     "read_replay_buffer",
+    "StoreError",
 ]
 
 
@@ -111,14 +114,18 @@ def write_replay_buffer(
         g_data = root.require_group("data")
         for key, value in data.items():
             value = np.ascontiguousarray(value)
+            # every chunk written, the all-zero ones too (zarr skips those by default), so that a
+            # missing chunk file means damage and is refused on reading (opgen_jax/zarr_check.py)
             arr = g_data.create_array(
                 key, shape=value.shape, dtype=value.dtype,
                 chunks=_chunks(value.shape, value.dtype.itemsize),
+                config={"write_empty_chunks": True}, attributes={ALL_CHUNKS_ATTR: True},
             )
             arr[...] = value
         g_meta = root.require_group("meta")
         ends = g_meta.create_array("episode_ends", shape=episode_ends.shape, dtype=np.int64,
-                                   chunks=(max(1, episode_ends.shape[0]),))
+                                   chunks=(max(1, episode_ends.shape[0]),), config={"write_empty_chunks": True},
+                                   attributes={ALL_CHUNKS_ATTR: True})
         ends[...] = episode_ends
         root.attrs.update(attrs)
     return path
@@ -131,7 +138,8 @@ def read_replay_buffer(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], 
       (data dict of numpy arrays, episode_ends (E,) int64, attrs dict).
 
     Raises:
-      FileNotFoundError: no such path. Other structural problems are left to the caller's
+      FileNotFoundError: no such path.
+      StoreError: a missing or truncated chunk file (`opgen_jax.zarr_check`). Other structural problems are left to the caller's
       validation (which knows which keys it needs), except a store without `meta/episode_ends`
       or `data`, which raises KeyError naming it.
     """
@@ -149,6 +157,7 @@ def read_replay_buffer(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], 
 
     import zarr
 
+    check_zarr_store(path)  # StoreError for a missing or truncated chunk, before blosc decodes it
     root = zarr.open_group(str(path), mode="r")
     keys = set(root.group_keys())
     if "data" not in keys:

@@ -17,6 +17,7 @@ import numpy as np
 from opgen_jax.config import OpgenConfig
 from opgen_jax.errors import ConfigError
 from opgen_jax.evaluate.config import SIMULATORS, physics_backend
+from opgen_jax.integrity import read_json_file, record_outputs, verify_outputs
 from opgen_jax.io import atomic_path, write_json
 
 __all__ = [
@@ -65,7 +66,7 @@ class RunDir:
         self.root.mkdir(parents=True, exist_ok=True)
         f = self.root / "timings.json"
         if f.exists():
-            self.timings = json.loads(f.read_text())
+            self.timings = read_json_file(f)  # a damaged one: one line naming it (opgen_jax/integrity.py)
 
     def folder(self, name: str) -> Path:
         """`<run>/<name>/`, created."""
@@ -98,15 +99,18 @@ class RunDir:
         if not m.exists():
             return False
         try:
-            ok = json.loads(m.read_text()).get("key") == key
+            rec = json.loads(m.read_text())
+            ok = rec.get("key") == key
         except json.JSONDecodeError:
             return False
-        return ok and all((self.root / o).exists() for o in outputs)
+        return ok and all((self.root / o).exists() for o in outputs) and \
+            verify_outputs(self.root, outputs, rec.get("files"), stage=stage)  # sizes + CRCs: damage reruns
 
-    def mark_done(self, stage: str, key: str, seconds: float) -> None:
+    def mark_done(self, stage: str, key: str, seconds: float, outputs: Sequence[str] = ()) -> None:
         """Written last, after every output of the stage is complete (each written atomically)."""
         write_json({"key": key, "seconds": round(seconds, 3),
-                    "finished": _dt.datetime.now().isoformat(timespec="seconds")}, self.marker(stage))
+                    "finished": _dt.datetime.now().isoformat(timespec="seconds"),
+                    "files": record_outputs(self.root, outputs) if outputs else None}, self.marker(stage))
 
 
 def config_key(*parts) -> str:
@@ -173,7 +177,7 @@ def run_stage(run: RunDir, stage: str, key: str, outputs: Sequence[str], fn: Cal
     fn()
     dt = time.perf_counter() - t0
     run.record(stage, dt)
-    run.mark_done(stage, key, dt)
+    run.mark_done(stage, key, dt, outputs)
     log(f"[{stage}] done in {dt:.1f} s")
     return True
 

@@ -336,7 +336,15 @@ def validate_config(cfg) -> None:
         _check_path("demo", demo_file, what="a demonstration .zarr folder or .npz file")
         from opgen_jax.demo import load_demo
 
-        load_demo(demo_file)  # DemoError naming the field
+        size = load_demo(demo_file).images.shape[1:3]  # DemoError naming the field
+        if tuple(size) != (cfg.policy.image_size,) * 2 and not cfg.dataset:
+            raise ConfigError(f"demo={demo_file} has {size[1]}x{size[0]} images but policy.image_size="
+                              f"{cfg.policy.image_size}: the policy sees the demo's camera; set "
+                              f"policy.image_size={size[0]} (and policy.crop_size below it), or record square "
+                              f"images of {cfg.policy.image_size} px")
+    elif cfg.demo.image_size != cfg.policy.image_size and not cfg.dataset:
+        raise ConfigError(f"demo.image_size={cfg.demo.image_size} but policy.image_size={cfg.policy.image_size}: "
+                          "the policy sees the demo's camera, set both to the same size")
     from opgen_jax.demo.user import check_user_demo
 
     check_user_demo(cfg)  # a run folder's user demo is never replaced

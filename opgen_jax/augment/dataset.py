@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from opgen_jax.errors import DatasetError
-from opgen_jax.io import read_replay_buffer, write_replay_buffer
+from opgen_jax.io import StoreError, read_replay_buffer, write_replay_buffer
 
 __all__ = ["AugmentedDataset", "save_dataset", "load_dataset", "action_stats"]
 
@@ -197,6 +197,8 @@ def load_dataset(path: str | os.PathLike) -> AugmentedDataset:
         data, ends, attrs = read_replay_buffer(path)
     except KeyError as e:
         raise DatasetError(f"{path}: missing {e.args[0]} in the ReplayBuffer store") from None
+    except StoreError as e:
+        raise DatasetError(f"{path}: {e}") from None
     except Exception as e:  # zarr raises several types for a folder that is not a store
         raise DatasetError(f"{path}: not a readable ReplayBuffer store ({type(e).__name__}: {e})") from None
     arrays = _validate(data, ends, where=str(path))

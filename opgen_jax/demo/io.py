@@ -11,6 +11,7 @@ from opgen_jax.demo.demo import Demo, segment_bottleneck
 from opgen_jax.errors import DemoError
 from opgen_jax.geometry import Intrinsics
 from opgen_jax.io import read_replay_buffer, write_replay_buffer
+from opgen_jax.zarr_check import StoreError, check_episode_ends
 
 __all__ = ["load_demo", "save_demo", "validate_demo_arrays", "REQUIRED_KEYS", "REQUIRED_ATTRS"]
 
@@ -63,8 +64,11 @@ def load_demo(path: str | os.PathLike) -> Demo:
                         "make one with `opgen demo task=mug run_dir=<dir>`)")
     try:
         data, ends, attrs = read_replay_buffer(path)
+        check_episode_ends(ends, data)
     except KeyError as e:
         raise DemoError(f"{path}: missing '{e.args[0]}'. {_FIX}") from None
+    except StoreError as e:
+        raise DemoError(f"{path}: {e}") from None
     except Exception as e:  # noqa: BLE001 - any unreadable store is the user's file problem
         raise DemoError(f"{path}: not a readable demo store ({type(e).__name__}: {e}). {_FIX}") from None
     if ends.size == 0:

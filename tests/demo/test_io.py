@@ -82,7 +82,10 @@ def _write_modified(tmp_path, mutate):
 
     path = save_demo(demo, tmp_path / "demo.npz")
     data, ends, attrs = read_replay_buffer(path)
+    n = len(data["img"])
     mutate(data, attrs)
+    if len(data.get("img", ())) != n:  # the frame count changed: episode_ends follows
+        ends = np.array([len(data["img"])])
     write_replay_buffer(path, data, ends, attrs)
     return path
 
