@@ -23,6 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from opgen_jax.errors import AssetError, ConfigError
 from opgen_jax.world import assets as A
+from opgen_jax.world.mesh_check import check_custom_mesh
 from opgen_jax.world.task import PhysicsPart, Skill, Task, Workspace
 
 __all__ = ["TASK_NAMES", "get_task", "load_custom_task", "skill_from_grasp", "eef_quat", "contact_sheet"]
@@ -646,6 +647,7 @@ def load_custom_task(path: str, *, target_size: float = 0.18, up: str = "z",
         mesh.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
     factor = float(scale) if scale is not None else target_size / float(np.max(mesh.extents))
     mesh.apply_scale(factor)
+    mesh = check_custom_mesh(mesh, os.fspath(path), scale=scale)  # opgen_jax/world/mesh_check.py
     lo, hi = mesh.bounds
     mesh.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
     lo, hi = np.asarray(mesh.bounds)
