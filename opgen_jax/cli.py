@@ -11,9 +11,10 @@ import sys
 from pathlib import Path
 
 from opgen_jax.cli_errors import user_error_message
+from opgen_jax.cli_help import HELP, table_folder, wants_help
 from opgen_jax.errors import ConfigError
 from opgen_jax.runlock import acquire_run_lock, release_run_lock
-from opgen_jax.validate import prepare_overrides, rewrite_demo_overrides, validate_config
+from opgen_jax.validate import prepare_overrides, rewrite_overrides, validate_config
 
 __all__ = ["main", "compose_config", "COMMANDS"]
 
@@ -305,10 +306,12 @@ def _usage() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if hasattr(sys.stdout, "reconfigure"):  # stage logs line by line also when stdout is a file or a pipe
+        sys.stdout.reconfigure(line_buffering=True)
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(_usage())
         return 0
-    command, overrides = argv[0], rewrite_demo_overrides(argv[1:])
+    command, overrides = argv[0], rewrite_overrides(argv[1:], CONFIG_DIR)  # demo=<path>, generator=<name>
     # JAX takes 75 % of a GPU's memory at its first use unless told otherwise; warp shares the card
     # with it, and jobs of a sweep (joblib launcher) may share one card, so allocate on demand
     # (measured: five paper-preset runs side by side on one H100). An explicit setting wins.
@@ -316,6 +319,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if command not in COMMANDS:
             raise ConfigError(f"unknown command '{command}'; valid: {', '.join(COMMANDS)}")
+        if command in HELP and wants_help(overrides):  # opgen_jax/cli_help.py
+            print(HELP[command])
+            return 0
         if "-m" in overrides or "--multirun" in overrides:
             if command in ("bench", "table"):
                 raise ConfigError(f"opgen {command} takes no sweep (-m)")
@@ -323,7 +329,7 @@ def main(argv: list[str] | None = None) -> int:
         if command == "bench":
             return _cmd_bench(None, overrides)
         if command == "table":
-            paths = [a for a in overrides if "=" not in a]
+            paths = [table_folder([a for a in overrides if "=" not in a])]  # one existing folder
             cfg = compose_config([a for a in overrides if "=" in a])
             return _cmd_table(cfg, paths)
         cfg = compose_config(overrides)

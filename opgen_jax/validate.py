@@ -19,7 +19,7 @@ from pathlib import Path
 
 from opgen_jax.errors import ConfigError
 
-__all__ = ["prepare_overrides", "rewrite_demo_overrides", "check_overrides", "validate_config", "check_device",
+__all__ = ["prepare_overrides", "rewrite_overrides", "rewrite_demo_overrides", "check_overrides", "validate_config", "check_device",
            "check_run_dir", "RULES"]
 
 
@@ -60,8 +60,23 @@ def rewrite_demo_overrides(overrides: Sequence[str]) -> list[str]:
     return out
 
 
+def _groups(config_dir: str | os.PathLike) -> list[str]:
+    d = Path(config_dir)
+    return [p.name for p in d.iterdir() if p.is_dir()] if d.is_dir() else []
+
+
+def rewrite_overrides(overrides: Sequence[str], config_dir: str | os.PathLike) -> list[str]:
+    """`demo=<path>` -> `demo_file=<path>`; `generator=<name>` -> `generator.generator=<name>` where
+    the config folder has no `generator/` group (where it has one, the group picks the file)."""
+    out = rewrite_demo_overrides(overrides)
+    if "generator" in _groups(config_dir):
+        return out
+    return [f"generator.generator={o.split('=', 1)[1]}" if o.split("=", 1)[0] == "generator" and "=" in o else o
+            for o in out]
+
+
 def prepare_overrides(overrides: Sequence[str], config_dir: str | os.PathLike) -> list[str]:
-    """The command line as hydra should compose it: `demo=<path>` rewritten, unknown keys refused.
+    """The command line as hydra should compose it: rewritten (`rewrite_overrides`), unknown keys refused.
 
     Args:
       overrides: `key=value` items.
@@ -70,10 +85,8 @@ def prepare_overrides(overrides: Sequence[str], config_dir: str | os.PathLike) -
     Raises:
       ConfigError: an unknown key (`check_overrides`).
     """
-    out = rewrite_demo_overrides(overrides)
-    d = Path(config_dir)
-    groups = [p.name for p in d.iterdir() if p.is_dir()] if d.is_dir() else []
-    check_overrides(out, groups=groups)
+    out = rewrite_overrides(overrides, config_dir)
+    check_overrides(out, groups=_groups(config_dir))
     return out
 
 

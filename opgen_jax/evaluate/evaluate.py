@@ -55,7 +55,8 @@ def run_start_set(
         collision = CollisionChecker(task.mesh, margin=cfg.collision_margin, device=cfg.device)
     res = rollout(policy_fn, simulator, starts, key, bottleneck=task.bottleneck, max_steps=cfg.max_steps,
                   success_radius=cfg.success_radius, close_threshold=cfg.close_threshold, collision=collision,
-                  out_of_view_min_pixels=cfg.out_of_view_min_pixels, record_trajectory=cfg.record_trajectory)
+                  out_of_view_min_pixels=cfg.out_of_view_min_pixels, record_trajectory=cfg.record_trajectory,
+                  progress=f"eval {which}")
     res.timings["starts_s"] = t_starts
     return res
 

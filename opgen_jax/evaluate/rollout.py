@@ -11,6 +11,7 @@ import jax.numpy as jnp
 import jaxlie
 import numpy as np
 import trimesh
+from tqdm.auto import tqdm
 
 from opgen_jax.collision import EEFSpheres, WarpMesh, eef_sphere_centres, eef_spheres
 from opgen_jax.errors import ConfigError
@@ -147,6 +148,7 @@ def rollout(
     collision: CollisionChecker | None = None,
     out_of_view_min_pixels: int = 8,
     record_trajectory: bool = False,
+    progress: str | None = None,
 ) -> RolloutResult:
     """Runs `N` closed-loop rollouts stepped together.
 
@@ -168,6 +170,8 @@ def rollout(
       collision: the collision checker (None: no collision test).
       out_of_view_min_pixels: frames whose mask has fewer pixels count as out of view.
       record_trajectory: keep every step's pose.
+      progress: label of a tqdm bar over the `N * max_steps` steps (a finished rollout counts
+        all its remaining steps); None shows none.
 
     Returns:
       `RolloutResult`.
@@ -197,6 +201,7 @@ def rollout(
         first_hit[hit0] = 0
         t["collision_s"] += time.perf_counter() - t0
     cycles = 0
+    bar = tqdm(total=N * max_steps, desc=progress, unit="step", disable=progress is None, leave=False)
     while N and not bool(np.all(np.asarray(done))):
         active = ~np.asarray(done)
         t0 = time.perf_counter()
@@ -234,6 +239,8 @@ def rollout(
         t["integrate_s"] += t3 - t2
         t["collision_s"] += t4 - t3
         cycles += 1
+        bar.update(int(np.where(np.asarray(done), max_steps, np.asarray(steps)).sum()) - bar.n)
+    bar.close()
     final = np.asarray(E, np.float64)
     steps_np = np.asarray(steps)
     if record_trajectory:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
+from tqdm.auto import tqdm
 
 from opgen_jax.demo import Demo
 from opgen_jax.errors import ConfigError
@@ -56,7 +57,7 @@ def fit_nerf(views: Views, nerf_cfg, key: jax.Array, center: np.ndarray):
     `nerf_cfg.center` is left at the origin). Returns the `Field`."""
     from opgen_jax.nerf import fit
 
-    return fit(views, _nerf_cfg_for(nerf_cfg, center), key, progress=False)
+    return fit(views, _nerf_cfg_for(nerf_cfg, center), key, progress=True)
 
 
 def render_nerf(field, cameras: Cameras, background=(1.0, 1.0, 1.0)) -> Views:
@@ -183,7 +184,9 @@ def run_generation(
     idx, inputs, queries, demo_az, radius = generation_inputs(demo, cfg)
     gen = get_generator(cfg.generator, cfg, task=task, device=device)
     t0 = time.perf_counter()
-    views = gen.generate(inputs, queries, k_gen)
+    with tqdm(total=len(queries), desc=f"{cfg.generator} views", unit="view", leave=False) as bar:
+        views = gen.generate(inputs, queries, k_gen)  # one batched call: the bar says what runs, then its rate
+        bar.update(len(queries))
     timings["generate_s"] = time.perf_counter() - t0
     paths = {"views": str(save_views(views, out_dir / "views.npz", input_indices=idx))}
 
