@@ -361,6 +361,8 @@ def validate_config(cfg) -> None:
     from opgen_jax.demo.user import check_user_demo
 
     check_user_demo(cfg)  # a run folder's user demo is never replaced
+    if cfg.task.mesh and cfg.task.name != "custom":
+        raise ConfigError(f"task.mesh={cfg.task.mesh} is only read with task=custom, not task={cfg.task.name}")
     if cfg.task.name == "custom":
         from opgen_jax.pipeline import load_task
 
