@@ -11,6 +11,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import re
 import zipfile
 import zlib
 from pathlib import Path
@@ -19,6 +20,7 @@ from opgen_jax.errors import OpgenError
 
 __all__ = ["user_error_message", "describe_os_error", "damaged_file_in_traceback"]
 
+_TEMPORARY = re.compile(r"\.(.+)\.(?:tmp|old)-[0-9a-f]{8}")
 _OS_HINTS = {
     errno.ENOENT: "no such file or folder",
     errno.EACCES: "permission denied: the run folder must be writable (fix its permissions or give another run_dir=)",
@@ -36,7 +38,10 @@ _OS_HINTS = {
 
 def describe_os_error(e: OSError) -> str:
     """One line for an OS error: the file, what happened and what to do."""
-    name = e.filename if e.filename is not None else ""
+    name = str(e.filename) if e.filename is not None else ""
+    m = _TEMPORARY.fullmatch(Path(name).name) if name else None
+    if m:  # an atomic write's temporary sibling (opgen_jax.io.atomic_path): name the file being written
+        name = str(Path(name).with_name(m.group(1)))
     if e.errno == errno.EEXIST and name and Path(name).is_file():
         text = "exists and is a file, not a folder (give run_dir= a folder path)"
     else:
