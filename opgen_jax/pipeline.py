@@ -17,6 +17,7 @@ import numpy as np
 from opgen_jax.config import OpgenConfig
 from opgen_jax.errors import ConfigError
 from opgen_jax.evaluate.config import SIMULATORS, physics_backend
+from opgen_jax.integrity import read_json_file, record_outputs, verify_outputs
 from opgen_jax.io import atomic_path, write_json
 
 __all__ = [
@@ -36,12 +37,11 @@ __all__ = [
 
 def warp_device(cfg: OpgenConfig) -> str:
     """The warp device for `cfg.device` ("auto": cuda:0 when CUDA is available)."""
+    from opgen_jax.warp_init import init_warp
+
+    wp = init_warp()  # quiet: no banner, no CUDA-driver line (OPGEN_WARP_VERBOSE=1 shows them)
     if cfg.device == "cpu":
         return "cpu"
-    import warp as wp
-
-    wp.config.quiet = True
-    wp.init()
     if cfg.device.startswith("cuda") or (cfg.device == "auto" and wp.is_cuda_available()):
         return "cuda:0" if cfg.device in ("auto", "cuda") else cfg.device
     return "cpu"
@@ -66,7 +66,7 @@ class RunDir:
         self.root.mkdir(parents=True, exist_ok=True)
         f = self.root / "timings.json"
         if f.exists():
-            self.timings = json.loads(f.read_text())
+            self.timings = read_json_file(f)  # a damaged one: one line naming it (opgen_jax/integrity.py)
 
     def folder(self, name: str) -> Path:
         """`<run>/<name>/`, created."""
@@ -99,15 +99,18 @@ class RunDir:
         if not m.exists():
             return False
         try:
-            ok = json.loads(m.read_text()).get("key") == key
+            rec = json.loads(m.read_text())
+            ok = rec.get("key") == key
         except json.JSONDecodeError:
             return False
-        return ok and all((self.root / o).exists() for o in outputs)
+        return ok and all((self.root / o).exists() for o in outputs) and \
+            verify_outputs(self.root, outputs, rec.get("files"), stage=stage)  # sizes + CRCs: damage reruns
 
-    def mark_done(self, stage: str, key: str, seconds: float) -> None:
+    def mark_done(self, stage: str, key: str, seconds: float, outputs: Sequence[str] = ()) -> None:
         """Written last, after every output of the stage is complete (each written atomically)."""
         write_json({"key": key, "seconds": round(seconds, 3),
-                    "finished": _dt.datetime.now().isoformat(timespec="seconds")}, self.marker(stage))
+                    "finished": _dt.datetime.now().isoformat(timespec="seconds"),
+                    "files": record_outputs(self.root, outputs) if outputs else None}, self.marker(stage))
 
 
 def config_key(*parts) -> str:
@@ -174,7 +177,7 @@ def run_stage(run: RunDir, stage: str, key: str, outputs: Sequence[str], fn: Cal
     fn()
     dt = time.perf_counter() - t0
     run.record(stage, dt)
-    run.mark_done(stage, key, dt)
+    run.mark_done(stage, key, dt, outputs)
     log(f"[{stage}] done in {dt:.1f} s")
     return True
 
@@ -279,7 +282,9 @@ class Pipeline:
         physics_backend(cfg.eval.physics)  # an unknown eval.physics.backend fails here, not after training
         self._task = None
         k_task = config_key(cfg.task, cfg.seed)
-        k_demo = config_key(k_task, cfg.demo)
+        from opgen_jax.demo.user import user_demo_key
+
+        k_demo = user_demo_key(cfg, run.root, k_task) or config_key(k_task, cfg.demo)
         gen = generator_name(cfg)
         k_gen = config_key(k_demo, gen, cfg.generator if gen else None, cfg.nerf if gen else None, cfg.mesh_resolution)
         k_atg = config_key(k_gen, cfg.sdf, cfg.atg, cfg.augment.num_points, cfg.task)
@@ -302,9 +307,11 @@ class Pipeline:
 
     def demo(self):
         from opgen_jax.demo import load_demo
+        from opgen_jax.demo.user import provide_user_demo
 
-        run_stage(self.run, "demo", self.keys["demo"], ["demo/demo.zarr"],
-                  lambda: stage_demo(self.cfg, self.run), log=self.log)
+        if not provide_user_demo(self.cfg, self.run, self.keys["demo"], log=self.log):
+            run_stage(self.run, "demo", self.keys["demo"], ["demo/demo.zarr"],
+                      lambda: stage_demo(self.cfg, self.run), log=self.log)
         return load_demo(self.run.root / "demo" / "demo.zarr")
 
     def generate(self) -> None:

@@ -8,6 +8,7 @@ import numpy as np
 import trimesh
 
 from opgen_jax.errors import AssetError, ConfigError
+from opgen_jax.world.mesh_check import check_custom_mesh
 from opgen_jax.world.task import PhysicsPart, Task
 from opgen_jax.world.tasks.skills import FINGER_MAX_OPENING, TaskSpec, finish_task, grasp_pose
 
@@ -78,6 +79,7 @@ def load_custom_task(path: str, *, target_size: float = 0.18, up: str = "z",
         mesh.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
     factor = float(scale) if scale is not None else target_size / float(np.max(mesh.extents))
     mesh.apply_scale(factor)
+    mesh = check_custom_mesh(mesh, os.fspath(path), scale=scale)
     lo, hi = mesh.bounds
     mesh.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
     lo, hi = np.asarray(mesh.bounds)
