@@ -15,7 +15,7 @@ import jax
 import numpy as np
 
 from opgen_jax.policy import Policy, PolicyConfig
-from opgen_jax.policy.train import Trainer
+from opgen_jax.policy.trainer import Trainer
 
 SMALL = dict(resnet_width=8, down_dims=(32, 64), diffusion_step_embed_dim=32)
 

@@ -59,7 +59,8 @@ class Policy:
         Raises:
           CheckpointError: missing files, or a checkpoint that does not fit the saved config.
         """
-        from opgen_jax.policy.train import get_trainer, read_saved_config, restore_checkpoint
+        from opgen_jax.policy.checkpoint import read_saved_config, restore_checkpoint
+        from opgen_jax.policy.trainer import get_trainer
 
         directory = Path(directory)
         if not directory.is_dir():

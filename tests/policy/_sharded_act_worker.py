@@ -7,7 +7,7 @@ import numpy as np
 
 from opgen_jax.policy import PolicyConfig
 from opgen_jax.policy.policy import Policy
-from opgen_jax.policy.train import Trainer
+from opgen_jax.policy.trainer import Trainer
 
 assert jax.local_device_count() == 2, jax.devices()
 cfg = PolicyConfig(image_size=32, crop_size=28, resnet_width=8, down_dims=(16, 32),

@@ -20,7 +20,7 @@ from opgen_jax.policy.diffusion import (
 )
 from opgen_jax.policy.encoder import ResNet18GN
 from opgen_jax.policy.model import make_net
-from opgen_jax.policy.train import init_params
+from opgen_jax.policy.trainer import init_params
 from opgen_jax.policy.unet import ConditionalUnet1D, sinusoidal_embedding
 
 

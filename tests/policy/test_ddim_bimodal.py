@@ -7,7 +7,7 @@ import numpy as np
 import optax
 
 from opgen_jax.policy.diffusion import NoiseSchedule, ddim_sample, q_sample
-from opgen_jax.policy.train import init_params
+from opgen_jax.policy.trainer import init_params
 from opgen_jax.policy.unet import sinusoidal_embedding
 
 MODES = (-0.5, 0.5)

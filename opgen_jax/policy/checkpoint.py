@@ -1,0 +1,80 @@
+"""Policy checkpoints: orbax managers of `checkpoints/latest` and `checkpoints/best`, save and
+restore of a TrainState with its metadata, and the run's `config.json`."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jax
+
+from opgen_jax.errors import CheckpointError, ConfigError
+from opgen_jax.policy.config import PolicyConfig
+from opgen_jax.policy.trainer import Trainer, TrainState
+
+__all__ = ["CONFIG_FILE", "restore_checkpoint", "read_saved_config"]
+
+CONFIG_FILE = "config.json"
+_FORMAT = 1
+
+
+def _managers(out_dir: Path):
+    import orbax.checkpoint as ocp
+
+    # a kill -9 mid-save leaves orbax temporaries behind: clear them when training resumes
+    opts = ocp.CheckpointManagerOptions(max_to_keep=1, create=True, cleanup_tmp_directories=True)
+    return (ocp.CheckpointManager((out_dir / "checkpoints" / "latest").absolute(), options=opts),
+            ocp.CheckpointManager((out_dir / "checkpoints" / "best").absolute(), options=opts))
+
+
+def _save(mgr, state: TrainState, meta: dict) -> None:
+    import orbax.checkpoint as ocp
+
+    step = int(state.step)
+    mgr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state),
+                                           meta=ocp.args.JsonSave(meta)), force=True)
+    mgr.wait_until_finished()
+
+
+def restore_checkpoint(ckpt_dir: Path, trainer: Trainer, step: int | None = None) -> tuple[TrainState, dict]:
+    """Restores (state, meta) from an orbax CheckpointManager folder.
+
+    Raises:
+      CheckpointError: no checkpoint there, or its arrays do not fit the config's structure.
+    """
+    import orbax.checkpoint as ocp
+
+    ckpt_dir = Path(ckpt_dir).absolute()
+    if not ckpt_dir.is_dir():
+        raise CheckpointError(f"no checkpoint folder {ckpt_dir}")
+    mgr = ocp.CheckpointManager(ckpt_dir)
+    step = mgr.latest_step() if step is None else step
+    if step is None:
+        raise CheckpointError(f"no checkpoint in {ckpt_dir}")
+    target = trainer.abstract_state()
+    try:
+        out = mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(target),
+                                                       meta=ocp.args.JsonRestore()))
+    except Exception as e:  # orbax raises ValueError / KeyError / FileNotFoundError variously
+        raise CheckpointError(
+            f"checkpoint {ckpt_dir}/{step} does not match the policy config "
+            f"(written by an incompatible config?): {type(e).__name__}: {str(e)[:300]}"
+        ) from None
+    state = out["state"]
+    if not isinstance(state, TrainState):
+        state = jax.tree.unflatten(jax.tree.structure(target), jax.tree.leaves(state))
+    return state, dict(out["meta"])
+
+
+def read_saved_config(out_dir: Path) -> tuple[PolicyConfig, dict]:
+    """Reads `<out_dir>/config.json` -> (PolicyConfig, action_stats dict of (D,) lists)."""
+    path = Path(out_dir) / CONFIG_FILE
+    if not path.is_file():
+        raise CheckpointError(f"missing {path}: not a policy folder written by `opgen train`")
+    try:
+        blob = json.loads(path.read_text())
+        cfg = PolicyConfig.from_dict(blob["policy"])
+        stats = blob["action_stats"]
+    except (json.JSONDecodeError, KeyError, TypeError, ConfigError) as e:
+        raise CheckpointError(f"{path} is unreadable or from an incompatible version: {e}") from None
+    return cfg, stats
