@@ -51,10 +51,16 @@ def _policy(small: bool) -> dict:
     from opgen_jax.policy import PolicyConfig
 
     fn = _from_experiments("policy_bench", "bench_policy")
+    group = _from_experiments("policy_bench", "bench_group")
     if small:
-        return fn(batch_sizes=(64,), steps=20, repeats=1,
-                  cfg=PolicyConfig(resnet_width=8, down_dims=(32, 64), diffusion_step_embed_dim=32))
-    return fn()
+        tiny = PolicyConfig(resnet_width=8, down_dims=(32, 64), diffusion_step_embed_dim=32)
+        out = fn(batch_sizes=(64,), steps=20, repeats=1, cfg=tiny)
+        out["group"] = group(group_sizes=(1, 2), dtypes=("float32",), steps=4, repeats=1, cfg=tiny, num_points=256)
+    else:
+        out = fn()
+        out["group"] = group()  # M = 1, 2, 4, 8 at batch 64, bf16 and fp32
+    print(_from_experiments("policy_bench", "group_table")(out["group"]), flush=True)
+    return out
 
 
 def _eval(small: bool) -> dict:

@@ -1,6 +1,9 @@
-"""Benchmark of the diffusion policy: training steps/s and DDIM inference latency (warm-up excluded).
+"""Benchmark of the diffusion policy: training steps/s, DDIM inference latency and grouped
+training (M models in one vmapped step: aggregate model-steps/s and device memory), warm-up excluded.
 
 Usage: python experiments/bench/policy_bench.py [--small] [--steps N] [--batch-sizes 64 256]
+       python experiments/bench/policy_bench.py --group [--small] [--group-sizes 1 2 4 8]
+           [--dtypes bfloat16 float32] [--out policy_group.json]
 """
 
 from __future__ import annotations
@@ -10,11 +13,13 @@ import dataclasses
 import json
 import statistics
 import time
+from pathlib import Path
 
 import jax
 import numpy as np
 
 from opgen_jax.policy import Policy, PolicyConfig
+from opgen_jax.policy.group import GroupTrainer, stack_data
 from opgen_jax.policy.trainer import Trainer
 
 SMALL = dict(resnet_width=8, down_dims=(32, 64), diffusion_step_embed_dim=32)
@@ -75,6 +80,96 @@ def bench_policy(batch_sizes=(64, 256), steps: int = 100, device=None, cfg: Poli
     return out
 
 
+def _memory(device) -> dict:
+    """Device memory figures where the backend keeps them (GPU: bytes in use and the process's
+    high-water mark; CPU: none)."""
+    stats = getattr(device, "memory_stats", lambda: None)()
+    if not stats:
+        return {}
+    return {k: int(stats[k]) for k in ("bytes_in_use", "peak_bytes_in_use", "bytes_limit") if k in stats}
+
+
+def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_size: int = 64, steps: int = 100,
+                cfg: PolicyConfig | None = None, repeats: int = 3, num_points: int = 2048, device=None) -> dict:
+    """Times grouped training (`opgen_jax.policy.group`): M models, each on its own copy of a
+    synthetic dataset, trained by one vmapped step on one device.
+
+    Args:
+      group_sizes: the M to time, in order (ascending keeps the peak-memory column meaningful:
+        the backend's peak is the process's high-water mark).
+      dtypes: compute dtypes to time.
+      batch_size: each model's batch.
+      steps: steps per timed call (one lax.scan on accelerators, step by step on CPU).
+      cfg: policy config (default the paper's sizes).
+      repeats: timed calls; the median is reported.
+      num_points: samples of each model's dataset.
+      device: the device (default the first local one).
+
+    Returns:
+      {"device", "config", "num_params", "rows": [{"dtype", "M", "model_steps_per_s",
+      "steps_per_s", "speedup_vs_M1", "step_ms", "program_bytes", "memory": {...}}]}, where
+      program_bytes is XLA's own account of the compiled program (arguments + outputs + temporaries,
+      less aliased donations) and memory the backend's counters after the timed calls.
+    """
+    cfg = cfg or PolicyConfig()
+    device = device or jax.local_devices()[0]
+    rng = np.random.default_rng(0)
+    s = cfg.image_size
+    img = rng.integers(0, 256, (num_points, s, s, 3), dtype=np.uint8)
+    act = rng.uniform(-1, 1, (num_points, cfg.pred_horizon, cfg.action_dim)).astype(np.float32)
+    out = {"device": device.device_kind, "config": cfg.to_dict(), "rows": []}
+    for dtype in dtypes:
+        c = dataclasses.replace(cfg, batch_size=batch_size, steps_per_call=steps, compute_dtype=dtype)
+        base = None
+        for m in group_sizes:
+            gt = GroupTrainer(c, device)
+            host = gt.lone.host_data(img, act, np.arange(num_points), np.ones(num_points), np.arange(0))
+            data = gt.put(stack_data([host] * m))
+            states = [gt.lone.init_state(jax.random.PRNGKey(i)) for i in range(m)]
+            out["num_params"] = int(sum(x.size for x in jax.tree.leaves(states[0].params)))
+            state = gt.put(jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *states))
+            del states
+            program_bytes = None
+            if gt._fuse:
+                try:
+                    mem = gt._run.lower(state, data, steps).compile().memory_analysis()
+                    program_bytes = int(mem.argument_size_in_bytes + mem.output_size_in_bytes
+                                        + mem.temp_size_in_bytes - mem.alias_size_in_bytes)
+                except Exception:  # memory_analysis is optional per backend
+                    program_bytes = None
+            state, losses = gt.run(state, data, steps)  # compile + warm-up
+            jax.block_until_ready(losses)
+            times = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                state, losses = gt.run(state, data, steps)
+                jax.block_until_ready(losses)
+                times.append(time.perf_counter() - t0)
+            t = statistics.median(times)
+            sps = steps / t
+            base = base or m * sps
+            out["rows"].append({"dtype": dtype, "M": m, "model_steps_per_s": m * sps, "steps_per_s": sps,
+                                "speedup_vs_M1": m * sps / base, "step_ms": 1000 * t / steps,
+                                "program_bytes": program_bytes, "memory": _memory(device),
+                                "finite": bool(np.isfinite(np.asarray(losses)).all())})
+            del state, data, gt
+    return out
+
+
+def group_table(res: dict) -> str:
+    """The M rows of `bench_group` as a text table."""
+    lines = [f"grouped policy training on {res['device']} ({res['num_params'] / 1e6:.1f} M parameters per model)",
+             f"{'dtype':9s} {'M':>3s} {'model-steps/s':>14s} {'steps/s':>9s} {'x M=1':>6s} {'ms/step':>8s} "
+             f"{'program MiB':>12s} {'peak MiB':>9s}"]
+    for r in res["rows"]:
+        prog = f"{r['program_bytes'] / 2**20:.0f}" if r["program_bytes"] else "-"
+        peak = r["memory"].get("peak_bytes_in_use")
+        lines.append(f"{r['dtype']:9s} {r['M']:3d} {r['model_steps_per_s']:14.1f} {r['steps_per_s']:9.1f} "
+                     f"{r['speedup_vs_M1']:6.2f} {r['step_ms']:8.2f} {prog:>12s} "
+                     f"{(f'{peak / 2**20:.0f}' if peak else '-'):>9s}")
+    return "\n".join(lines)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--small", action="store_true", help="tiny network (CPU smoke run)")
@@ -82,13 +177,27 @@ def main():
     ap.add_argument("--batch-sizes", type=int, nargs="+", default=[64, 256])
     ap.add_argument("--bf16", action="store_true")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--group", action="store_true", help="grouped training: M models in one vmapped step")
+    ap.add_argument("--group-sizes", type=int, nargs="+", default=[1, 2, 4, 8])
+    ap.add_argument("--dtypes", nargs="+", default=["bfloat16", "float32"])
+    ap.add_argument("--out", help="write the JSON result here")
     args = ap.parse_args()
     kw = dict(SMALL) if args.small else {}
+    if args.group:
+        res = bench_group(tuple(args.group_sizes), tuple(args.dtypes), batch_size=args.batch_sizes[0],
+                          steps=args.steps, cfg=PolicyConfig(**kw), repeats=args.repeats,
+                          num_points=256 if args.small else 2048)
+        print(group_table(res))
+        if args.out:
+            Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
+        return
     if args.bf16:
         kw["compute_dtype"] = "bfloat16"
     res = bench_policy(tuple(args.batch_sizes), args.steps, cfg=PolicyConfig(**kw), repeats=args.repeats)
     res.pop("config")
     print(json.dumps(res, indent=2))
+    if args.out:
+        Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
 
 
 if __name__ == "__main__":

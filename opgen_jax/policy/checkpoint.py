@@ -4,18 +4,35 @@ restore of a TrainState with its metadata, and the run's `config.json`."""
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import jax
 
 from opgen_jax.errors import CheckpointError, ConfigError
+from opgen_jax.io import write_json
 from opgen_jax.policy.config import PolicyConfig
 from opgen_jax.policy.trainer import Trainer, TrainState
 
-__all__ = ["CONFIG_FILE", "restore_checkpoint", "read_saved_config"]
+__all__ = ["CONFIG_FILE", "restore_checkpoint", "read_saved_config", "best_record"]
 
 CONFIG_FILE = "config.json"
 _FORMAT = 1
+
+# Called as WRITE_HOOK(what, path) before each file the training stage writes (what: "config",
+# "best", "latest", "metrics"); the kill tests raise from it to stop a run at every write.
+WRITE_HOOK: Callable[[str, Path], None] | None = None
+
+
+def _before_write(what: str, path: Path) -> None:
+    if WRITE_HOOK is not None:
+        WRITE_HOOK(what, Path(path))
+
+
+def write_run_file(obj: dict, path: Path, what: str) -> None:
+    """Writes `config.json` / `metrics.json` of a policy folder (atomically)."""
+    _before_write(what, path)
+    write_json(obj, path)
 
 
 def _managers(out_dir: Path):
@@ -27,9 +44,10 @@ def _managers(out_dir: Path):
             ocp.CheckpointManager((out_dir / "checkpoints" / "best").absolute(), options=opts))
 
 
-def _save(mgr, state: TrainState, meta: dict) -> None:
+def _save(mgr, state: TrainState, meta: dict, what: str = "latest") -> None:
     import orbax.checkpoint as ocp
 
+    _before_write(what, Path(mgr.directory))
     step = int(state.step)
     mgr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state),
                                            meta=ocp.args.JsonSave(meta)), force=True)
@@ -78,3 +96,22 @@ def read_saved_config(out_dir: Path) -> tuple[PolicyConfig, dict]:
     except (json.JSONDecodeError, KeyError, TypeError, ConfigError) as e:
         raise CheckpointError(f"{path} is unreadable or from an incompatible version: {e}") from None
     return cfg, stats
+
+
+def best_record(out_dir: Path) -> tuple[int, float] | None:
+    """(step, validation loss) of the checkpoint in `<out_dir>/checkpoints/best`, read from the
+    checkpoint's own metadata; None when it holds none. The best checkpoint is the authority on
+    which step is best: `metrics.json` is written after it, and a resumed run takes it from here.
+    """
+    import orbax.checkpoint as ocp
+
+    best_dir = (Path(out_dir) / "checkpoints" / "best").absolute()
+    if not best_dir.is_dir():
+        return None
+    mgr = ocp.CheckpointManager(best_dir)
+    step = mgr.latest_step()
+    if step is None:
+        return None
+    meta = mgr.restore(step, args=ocp.args.Composite(meta=ocp.args.JsonRestore()))["meta"]
+    mgr.close()
+    return int(step), float(meta["best_val_loss"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from pathlib import Path
 
@@ -13,13 +14,30 @@ import numpy as np
 from opgen_jax.augment.dataset import AugmentedDataset, load_dataset
 from opgen_jax.distributed import is_primary
 from opgen_jax.errors import CheckpointError, DatasetError
-from opgen_jax.io import write_json
-from opgen_jax.policy.checkpoint import _FORMAT, CONFIG_FILE, _managers, _save, restore_checkpoint
+from opgen_jax.policy.checkpoint import (
+    _FORMAT,
+    CONFIG_FILE,
+    _managers,
+    _save,
+    best_record,
+    restore_checkpoint,
+    write_run_file,
+)
 from opgen_jax.policy.config import PolicyConfig
 from opgen_jax.policy.data import Normalizer
-from opgen_jax.policy.trainer import _raw_key, get_trainer, split_episodes
+from opgen_jax.policy.trainer import (
+    DeviceData,
+    Trainer,
+    TrainState,
+    _raw_key,
+    get_trainer,
+    split_episodes,
+)
 
-__all__ = ["train_policy"]
+__all__ = ["train_policy", "ModelRun", "NOT_TRAINING_FIELDS"]
+
+# Options that change neither the numbers nor the files of a run: a run may resume with others.
+NOT_TRAINING_FIELDS = frozenset({"steps_per_call", "num_devices", "group"})
 
 
 def _check_dataset(ds: AugmentedDataset, cfg: PolicyConfig, where) -> None:
@@ -31,6 +49,137 @@ def _check_dataset(ds: AugmentedDataset, cfg: PolicyConfig, where) -> None:
     if ds.action.shape[1:] != want:
         raise DatasetError(f"{where}: data/action has shape {ds.action.shape}, expected (K, {want[0]}, "
                            f"{want[1]}) for policy.pred_horizon={want[0]}, action_dim={want[1]}")
+
+
+def _fresh_history() -> dict:
+    return {"train_loss": [], "val_loss": [], "eval_steps": [], "best_val_loss": None, "best_step": None}
+
+
+class ModelRun:
+    """One model's side of a training run: its dataset and split, its policy folder (config.json,
+    checkpoints, metrics.json), resume and the evaluation bookkeeping. `train_policy` drives one,
+    `train_group` several on one vmapped state; both write the same files in the same order.
+
+    Writes at an evaluation go best checkpoint -> latest checkpoint -> metrics.json, and a resumed
+    run takes the best step from the best checkpoint's own metadata, so that a kill at any instant
+    leaves `metrics.json`'s `best_step` naming the policy in `checkpoints/best` once the run ends.
+
+    Args:
+      dataset_path, out_dir, cfg, key, resume: as `train_policy`.
+      trainer: the (single-model) Trainer of `cfg`, for the state's structure.
+      primary: whether this process writes the JSON files.
+
+    Attributes:
+      state: the restored (or fresh) TrainState; the driver takes it over.
+      host: the DeviceData in host arrays.
+    """
+
+    def __init__(self, dataset_path, out_dir, cfg: PolicyConfig, key, trainer: Trainer, *, resume: bool = True,
+                 primary: bool = True):
+        self.out_dir, self.cfg, self.primary = Path(out_dir), cfg, primary
+        out_dir = self.out_dir
+        ds = load_dataset(dataset_path)
+        _check_dataset(ds, cfg, dataset_path)
+        stats = {k: v.tolist() for k, v in ds.stats.items()}
+        saved = {"format": _FORMAT, "policy": cfg.to_dict(), "action_stats": stats}
+        k_state, k_split = jax.random.split(_raw_key(key))
+        latest_dir = out_dir / "checkpoints" / "latest"
+        state = None
+        history = _fresh_history()
+        if resume and (out_dir / CONFIG_FILE).is_file() and latest_dir.is_dir():
+            old = json.loads((out_dir / CONFIG_FILE).read_text())
+            old_cfg = {k: v for k, v in old.get("policy", {}).items() if k not in NOT_TRAINING_FIELDS}
+            new_cfg = {k: v for k, v in saved["policy"].items() if k not in NOT_TRAINING_FIELDS}
+            if old_cfg != new_cfg:
+                diff = sorted(k for k in set(old_cfg) | set(new_cfg) if old_cfg.get(k) != new_cfg.get(k))
+                raise CheckpointError(f"{out_dir} holds a run with a different config (options {diff}); "
+                                      "use a fresh output folder or resume=False")
+            if not np.allclose(np.asarray(old["action_stats"]["min"]), ds.stats["min"]) or not np.allclose(
+                    np.asarray(old["action_stats"]["max"]), ds.stats["max"]):
+                raise CheckpointError(f"{out_dir} was trained on a dataset with other action statistics; "
+                                      "use a fresh output folder or resume=False")
+            try:
+                state, history = restore_checkpoint(latest_dir, trainer)
+            except CheckpointError:
+                import orbax.checkpoint as ocp
+
+                if ocp.CheckpointManager(latest_dir.absolute()).latest_step() is not None:
+                    raise
+                state = None  # killed before the first latest checkpoint was complete: start afresh
+        if state is None:
+            # A fresh run owns its checkpoint folders: leftovers (an earlier run, or a best
+            # checkpoint saved just before a kill) would otherwise outrank its own saves.
+            for d in (latest_dir, out_dir / "checkpoints" / "best"):
+                shutil.rmtree(d, ignore_errors=True)
+            state = trainer.init_state(k_state)
+            history = _fresh_history()
+        else:
+            # The best checkpoint, not the latest one's copy of the history, says which step is
+            # best: a kill between the two saves leaves them apart.
+            rec = best_record(out_dir)
+            history["best_step"], history["best_val_loss"] = rec if rec is not None else (None, None)
+        self.state: TrainState | None = state
+        self.history = history
+        self.write(saved, out_dir / CONFIG_FILE, "config")
+
+        train_idx, val_idx = split_episodes(ds.episode_ends, cfg.val_fraction, k_split)
+        norm = Normalizer.from_min_max(ds.stats["min"], ds.stats["max"])
+        action_norm = np.asarray(norm.normalize(jnp.asarray(ds.action)))
+        self.host: DeviceData = trainer.host_data(ds.img, action_norm, train_idx, ds.weight, val_idx)
+        self.num_train, self.num_val = int(len(train_idx)), int(len(val_idx))
+        self.has_val = len(val_idx) > 0
+        self.mgr_latest, self.mgr_best = _managers(out_dir)
+        # Losses since the last evaluation; saved with a mid-window checkpoint so resume stays exact.
+        self.window: list[np.ndarray] = [np.asarray(history.pop("window", []), np.float32)]
+
+    def write(self, obj: dict, path: Path, what: str) -> None:
+        if self.primary:
+            write_run_file(obj, path, what)
+
+    def evaluated(self, state: TrainState, step: int, val: float | None) -> float:
+        """Records an evaluation at `step` (val None: no validation split, the train loss stands in)
+        and writes best (if improved), latest and metrics.json; returns the validation loss."""
+        history = self.history
+        train_loss = float(np.concatenate(self.window).mean())
+        self.window = []
+        val = train_loss if val is None else float(val)
+        history["train_loss"].append(train_loss)
+        history["val_loss"].append(val)
+        history["eval_steps"].append(step)
+        if history["best_val_loss"] is None or val < history["best_val_loss"]:
+            history["best_val_loss"], history["best_step"] = val, step
+            _save(self.mgr_best, state, history, "best")
+        _save(self.mgr_latest, state, history, "latest")
+        return val
+
+    def finish(self, state: TrainState, step: int) -> None:
+        """Stopped at `step` (stop_after or the end): a mid-window latest checkpoint; closes the managers."""
+        if step < self.cfg.num_steps and self.history["eval_steps"][-1:] != [step]:
+            _save(self.mgr_latest, state, {**self.history, "window": np.concatenate(self.window).tolist()})
+        self.mgr_latest.close()
+        self.mgr_best.close()
+
+    def metrics(self, steps_per_s: float | None, num_devices: int, wall_s: float) -> dict:
+        return {**self.history, "steps_per_s": steps_per_s, "num_train": self.num_train, "num_val": self.num_val,
+                "num_devices": num_devices, "wall_s": wall_s}
+
+
+class _Clock:
+    """Steady-state steps/s: the first call of a run (compilation) is not counted."""
+
+    def __init__(self):
+        self.steps, self.seconds, self.first = 0, 0.0, True
+
+    def add(self, n: int, dt: float) -> None:
+        if self.first:
+            self.first = False
+        else:
+            self.steps += n
+            self.seconds += dt
+
+    @property
+    def rate(self) -> float | None:
+        return self.steps / self.seconds if self.seconds > 0 else None
 
 
 def train_policy(
@@ -82,73 +231,19 @@ def train_policy(
 
         multihost_utils.sync_global_devices("opgen train_policy start")
 
-    def write(obj, path):
-        if primary:
-            write_json(obj, path)
-
-    ds = load_dataset(dataset_path)
-    _check_dataset(ds, cfg, dataset_path)
-    stats = {k: v.tolist() for k, v in ds.stats.items()}
-    saved = {"format": _FORMAT, "policy": cfg.to_dict(), "action_stats": stats}
-
-    key = _raw_key(key)
-    k_state, k_split = jax.random.split(key)
     trainer = get_trainer(cfg, devices)
-    latest_dir = out_dir / "checkpoints" / "latest"
-    state = None
-    history = {"train_loss": [], "val_loss": [], "eval_steps": [], "best_val_loss": None, "best_step": None}
-    if resume and (out_dir / CONFIG_FILE).is_file() and latest_dir.is_dir():
-        old = json.loads((out_dir / CONFIG_FILE).read_text())
-        ignore = {"steps_per_call", "num_devices"}
-        old_cfg = {k: v for k, v in old.get("policy", {}).items() if k not in ignore}
-        new_cfg = {k: v for k, v in saved["policy"].items() if k not in ignore}
-        if old_cfg != new_cfg:
-            diff = sorted(k for k in set(old_cfg) | set(new_cfg) if old_cfg.get(k) != new_cfg.get(k))
-            raise CheckpointError(f"{out_dir} holds a run with a different config (options {diff}); "
-                                  "use a fresh output folder or resume=False")
-        if not np.allclose(np.asarray(old["action_stats"]["min"]), ds.stats["min"]) or not np.allclose(
-                np.asarray(old["action_stats"]["max"]), ds.stats["max"]):
-            raise CheckpointError(f"{out_dir} was trained on a dataset with other action statistics; "
-                                  "use a fresh output folder or resume=False")
-        try:
-            state, history = restore_checkpoint(latest_dir, trainer)
-        except CheckpointError:
-            import orbax.checkpoint as ocp
-
-            if ocp.CheckpointManager(latest_dir.absolute()).latest_step() is not None:
-                raise
-            # killed before the first save completed (the folder holds at most orbax
-            # temporaries): start afresh
-            import shutil
-
-            for d in (latest_dir, out_dir / "checkpoints" / "best"):
-                shutil.rmtree(d, ignore_errors=True)
-            state = None
-    if state is None:
-        state = trainer.init_state(k_state)
-        history = {"train_loss": [], "val_loss": [], "eval_steps": [], "best_val_loss": None,
-                   "best_step": None}
-    write(saved, out_dir / CONFIG_FILE)
-
-    train_idx, val_idx = split_episodes(ds.episode_ends, cfg.val_fraction, k_split)
-    norm = Normalizer.from_min_max(ds.stats["min"], ds.stats["max"])
-    action_norm = np.asarray(norm.normalize(jnp.asarray(ds.action)))
-    data = trainer.device_data(ds.img, action_norm, train_idx, ds.weight, val_idx)
-    has_val = len(val_idx) > 0
-    mgr_latest, mgr_best = _managers(out_dir)
+    run = ModelRun(dataset_path, out_dir, cfg, key, trainer, resume=resume, primary=primary)
+    state, run.state = run.state, None
+    data = trainer._replicate(run.host)
 
     step = int(state.step)
     end = cfg.num_steps if stop_after is None else min(cfg.num_steps, stop_after)
-    # Losses since the last evaluation; saved with a mid-window checkpoint so resume stays exact.
-    window: list[np.ndarray] = [np.asarray(history.pop("window", []), np.float32)]
-    timed_steps, timed_s, first_call = 0, 0.0, True
+    clock = _Clock()
     bar = tqdm(total=cfg.num_steps, initial=step, disable=not (progress and primary), desc="train policy",
                unit="step")
 
     def metrics_out():
-        return {**history, "steps_per_s": (timed_steps / timed_s) if timed_s > 0 else None,
-                "num_train": int(len(train_idx)), "num_val": int(len(val_idx)),
-                "num_devices": int(trainer.mesh.size), "wall_s": time.perf_counter() - t_start}
+        return run.metrics(clock.rate, int(trainer.mesh.size), time.perf_counter() - t_start)
 
     while step < end:
         next_eval = min((step // cfg.eval_every + 1) * cfg.eval_every, cfg.num_steps)
@@ -157,35 +252,17 @@ def train_policy(
         state, losses = trainer.run(state, data, n)
         losses = np.asarray(losses)  # syncs
         dt = time.perf_counter() - t0
-        if first_call:
-            first_call = False  # compile time is not steady-state speed
-        else:
-            timed_steps += n
-            timed_s += dt
+        clock.add(n, dt)
         step += n
-        window.append(losses)
+        run.window.append(losses)
         bar.update(n)
         bar.set_postfix(loss=f"{losses.mean():.4f}", sps=f"{n / dt:.1f}")
         if step == next_eval:
-            train_loss = float(np.concatenate(window).mean())
-            window = []
-            val = trainer.val_loss(state, data) if has_val else train_loss
-            history["train_loss"].append(train_loss)
-            history["val_loss"].append(val)
-            history["eval_steps"].append(step)
-            improved = history["best_val_loss"] is None or val < history["best_val_loss"]
-            if improved:
-                history["best_val_loss"], history["best_step"] = val, step
-            _save(mgr_latest, state, history)
-            if improved:
-                _save(mgr_best, state, history)
-            write(metrics_out(), out_dir / "metrics.json")
-            bar.set_postfix(loss=f"{train_loss:.4f}", val=f"{val:.4f}", sps=f"{n / dt:.1f}")
-    if step < cfg.num_steps and history["eval_steps"][-1:] != [step]:
-        _save(mgr_latest, state, {**history, "window": np.concatenate(window).tolist()})
+            val = run.evaluated(state, step, trainer.val_loss(state, data) if run.has_val else None)
+            run.write(metrics_out(), out_dir / "metrics.json", "metrics")
+            bar.set_postfix(loss=f"{run.history['train_loss'][-1]:.4f}", val=f"{val:.4f}", sps=f"{n / dt:.1f}")
+    run.finish(state, step)
     bar.close()
-    mgr_latest.close()
-    mgr_best.close()
     metrics = metrics_out()
-    write(metrics, out_dir / "metrics.json")
+    run.write(metrics, out_dir / "metrics.json", "metrics")
     return metrics

@@ -192,6 +192,7 @@ class Trainer:
         # are dispatched one by one; accelerators fuse them into one scan.
         self._fuse = devices[0].platform != "cpu"
         self._val = jax.jit(self._val_loss, out_shardings=self.replicated)
+        self._init = None
 
     def _replicate(self, tree):
         """Every leaf replicated over the mesh. A host value is handed to each process's devices
@@ -221,7 +222,9 @@ class Trainer:
             params = init_params(self.net, k_init, img, act, jnp.zeros((1,), jnp.int32))
             return params, self.tx.init(params)
 
-        params, opt_state = jax.jit(init, out_shardings=self.replicated)(k_init)
+        if self._init is None:  # one compiled initialiser per Trainer (a group initialises M models)
+            self._init = jax.jit(init, out_shardings=self.replicated)
+        params, opt_state = self._init(k_init)
         # A separate EMA buffer: the run step donates the state, and one buffer can't be donated twice.
         ema = jax.tree.map(lambda x: jnp.array(x, copy=True), params)
         return TrainState(jnp.zeros((), jnp.int32), params, ema, opt_state, k_train, k_val, self.tx)
@@ -234,6 +237,15 @@ class Trainer:
     def device_data(self, img: np.ndarray, action_norm: np.ndarray, train_idx: np.ndarray,
                     weight: np.ndarray, val_idx: np.ndarray) -> DeviceData:
         """Uploads the dataset (replicated) and the split; `weight` is (K,) over all samples."""
+        return self._replicate(self.host_data(img, action_norm, train_idx, weight, val_idx))
+
+    def host_data(self, img: np.ndarray, action_norm: np.ndarray, train_idx: np.ndarray,
+                  weight: np.ndarray, val_idx: np.ndarray) -> DeviceData:
+        """`device_data` in host (numpy) arrays: sampling probabilities and validation chunks.
+
+        Raises:
+          DatasetError: an empty training split, or zero weight on all of it.
+        """
         cfg = self.cfg
         if len(train_idx) == 0:
             raise DatasetError("the training split is empty; lower policy.val_fraction")
@@ -254,7 +266,7 @@ class Trainer:
             train_idx=np.asarray(train_idx, np.int32), train_p=np.asarray(p / p.sum(), np.float32),
             val_idx=vi.reshape(n_chunks, b), val_mask=vm.reshape(n_chunks, b),
         )
-        return self._replicate(data)
+        return data
 
     # ---- steps ------------------------------------------------------------------------------
 
