@@ -35,9 +35,10 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from opgen_jax.atg.config import ATGConfig
+from opgen_jax.atg.curves import eval_curve, make_curve
 from opgen_jax.atg.planner import PlanContext, linear_paths, plan_batch
 from opgen_jax.atg.starts import sample_starts
-from opgen_jax.atg.trajectories import eval_curve, make_curve, variant_spec
+from opgen_jax.atg.variants import variant_spec
 from opgen_jax.collision import SDFConfig, bake_sdf, eef_spheres
 from opgen_jax.errors import ConfigError
 from opgen_jax.geometry import Cameras, Intrinsics, look_at, relative, se3_to_pose6
