@@ -1,4 +1,4 @@
-"""Typed config of anchored trajectory generation (paper §III-D, Table II)."""
+"""Typed config of anchored trajectory generation (paper §III-C, Table II)."""
 
 from __future__ import annotations
 
@@ -49,6 +49,15 @@ class ATGConfig:
       radius, elevation_deg: override the task's `Workspace` ranges when not None.
       reseed_rounds: extra planning rounds (fresh seeds) for starts that failed.
       check_points: poses per trajectory for the exact collision check before resampling.
+      arm_base_xy: (x, y) offset (m, world) of the Franka Panda's base from the object centre, on
+        the table, facing the object; the "arm" orientation rule (`mp_only`, `mp_vrf`) follows the
+        path with this arm. The default stands it on the demonstration's side (-y for the built-in
+        tasks).
+      arm_blend: fraction of the path (arc length, at the end) over which the arm's orientation
+        blends from free into the goal orientation.
+      arm_iters: damped-least-squares IK steps per waypoint (warm-started from the previous one).
+      arm_start_iters: IK steps for the start configuration (from Franka's ready pose).
+      arm_damping: damping of the IK (rad-scale; larger moves the joints less per step).
     """
 
     variant: str = "op"
@@ -78,3 +87,8 @@ class ATGConfig:
     elevation_deg: tuple[float, float] | None = None
     reseed_rounds: int = 1
     check_points: int = 128
+    arm_base_xy: tuple[float, float] = (0.0, -0.3)
+    arm_blend: float = 0.3
+    arm_iters: int = 6
+    arm_start_iters: int = 100
+    arm_damping: float = 0.05

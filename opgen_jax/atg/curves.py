@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import jaxlie
 
+from opgen_jax.atg.arm import arm_base_pose, joint_path, panda_fk
 from opgen_jax.atg.config import ATGConfig
 from opgen_jax.atg.planner import PlanContext, PlanResult
 from opgen_jax.atg.variants import VariantSpec
@@ -31,6 +32,9 @@ __all__ = [
     "batch_curves",
     "check_poses",
     "anchor_positions",
+    "arm_residuals",
+    "arm_waypoint_rotations",
+    "geodesic_rotation",
 ]
 
 
@@ -40,22 +44,27 @@ class TrajCurve:
 
     Attributes:
       positions: `(k, 3)` waypoints.
-      omega: `(k, 3)` planner rotation residuals.
       cum: `(k,)` arc length at each waypoint; `cum[-1]` is the length L.
       start, goal: `(7,)` endpoint poses.
       key_s: `(A + 2,)` arc lengths of start, anchors, goal.
       key_rot: `(A + 2, 4)` wxyz orientations there (anchors already re-focused/perturbed).
-      point_key: PRNG key of per-point perturbations ("every_point").
+      point_key: PRNG key of per-point perturbations (`mp_vrf`).
+      joints: `(k, 7)` the arm's joints at the waypoints ("arm" rule; zeros otherwise).
+      arm_fix: `(2, 3)` body-frame rotations (log) taking the arm's orientation at the start / the
+        goal onto the start / goal pose; zero where the arm reaches them.
+      base: `(7,)` the arm's base pose.
     """
 
     positions: jax.Array
-    omega: jax.Array
     cum: jax.Array
     start: jax.Array
     goal: jax.Array
     key_s: jax.Array
     key_rot: jax.Array
     point_key: jax.Array
+    joints: jax.Array
+    arm_fix: jax.Array
+    base: jax.Array
 
     @property
     def length(self) -> jax.Array:
@@ -70,61 +79,102 @@ def _lerp_rows(a: jax.Array, tau: jax.Array) -> jax.Array:
     return (1.0 - f) * a[i0] + f * a[i0 + 1]
 
 
-def _planner_rotation(curve: TrajCurve, s, ctx: PlanContext) -> jaxlie.SO3:
-    """The planner's orientation at arc length `s` (same model the planner optimised)."""
+def _tau(curve: TrajCurve, s) -> jax.Array:
+    """Fractional waypoint index at arc length `s`."""
     k = curve.positions.shape[0]
-    tau = jnp.interp(s, curve.cum, jnp.arange(k, dtype=curve.cum.dtype))
-    from opgen_jax.atg.planner import planner_rotations
+    return jnp.interp(s, curve.cum, jnp.arange(k, dtype=curve.cum.dtype))
 
-    pos = _lerp_rows(curve.positions, tau)[None]
-    om = _lerp_rows(curve.omega, tau)[None]
-    R = planner_rotations(pos, om, curve.start, curve.goal, ctx, t=(tau / (k - 1))[None])
-    return jaxlie.SO3(R.wxyz[0])
+
+def geodesic_rotation(start, goal, u) -> jaxlie.SO3:
+    """The start-goal geodesic (SLERP) at fraction `u` in [0, 1]: `R0 exp(u log(R0^-1 R1))`."""
+    R0, R1 = jaxlie.SO3(start[:4]), jaxlie.SO3(goal[:4])
+    return R0 @ jaxlie.SO3.exp(u * (R0.inverse() @ R1).log())
+
+
+def _arm_rotation(curve: TrajCurve, s) -> jaxlie.SO3:
+    """The arm's orientation at arc length `s`: joints interpolated linearly, through the FK.
+
+    The endpoint fix (zero where the arm reaches the start and goal poses) is spread linearly in
+    arc length, so the curve still starts at the sampled start and ends at the goal.
+    """
+    q = _lerp_rows(curve.joints, _tau(curve, s))
+    u = s / jnp.maximum(curve.length, 1e-9)
+    fix = (1.0 - u) * curve.arm_fix[0] + u * curve.arm_fix[1]
+    return panda_fk(q, curve.base).rotation() @ jaxlie.SO3.exp(fix)
+
+
+def _arm(positions, cum, start, goal, cfg: ATGConfig, ctx: PlanContext):
+    """Joints, endpoint fix and base of the "arm" rule (see `atg.arm.joint_path`)."""
+    base = arm_base_pose(ctx.target, cfg.arm_base_xy, cfg.table_height)
+    u = cum / jnp.maximum(cum[-1], 1e-9)
+    q = joint_path(positions, u, start, goal, base, blend=cfg.arm_blend, iters=cfg.arm_iters,
+                   start_iters=cfg.arm_start_iters, damping=cfg.arm_damping)
+    R_s = panda_fk(q[0], base).rotation()
+    R_g = panda_fk(q[-1], base).rotation()
+    fix = jnp.stack([(R_s.inverse() @ jaxlie.SO3(start[:4])).log(), (R_g.inverse() @ jaxlie.SO3(goal[:4])).log()])
+    return q, fix, base
 
 
 def make_curve(plan_positions, plan_omega, start, goal, key, cfg: ATGConfig, spec: VariantSpec, ctx: PlanContext) -> TrajCurve:
-    """Builds one trajectory's curve: arc lengths, anchors, their (re-focused) orientations.
+    """Builds one trajectory's curve: arc lengths, anchors and their orientations, the arm's joints.
+
+    Anchors (`spec.orientation == "anchors"`) sit uniformly in arc length; their orientation is
+    the start-goal geodesic at their arc-length fraction, re-focused on `ctx.target` and perturbed
+    by up to `cfg.vrf_perturb_deg` where `spec.refocus`. The "arm" rule computes the arm's joints
+    along the path instead (no anchors are used; `key_rot` then holds the arm's orientations at
+    the anchors' arc lengths, for the record).
 
     Args:
-      plan_positions, plan_omega: `(k, 3)` a planned path and its rotation residuals.
+      plan_positions: `(k, 3)` a planned path.
+      plan_omega: `(k, 3)` the planner's rotation residuals; no variant uses them (kept for the
+        planner's API).
       start, goal: `(7,)` endpoint poses.
       key: PRNG key (anchor perturbations, per-point perturbations).
     """
+    del plan_omega
+    k = plan_positions.shape[0]
     seg = jnp.linalg.norm(plan_positions[1:] - plan_positions[:-1], axis=-1)
     cum = jnp.concatenate([jnp.zeros((1,), seg.dtype), jnp.cumsum(seg)])
     A = cfg.num_anchors
-    key_s = jnp.linspace(0.0, 1.0, A + 2) * cum[-1]
+    u_key = jnp.linspace(0.0, 1.0, A + 2)
+    key_s = u_key * cum[-1]
     k_anchor, k_point = jax.random.split(key)
-    partial = TrajCurve(plan_positions, plan_omega, cum, start, goal, key_s, jnp.zeros((A + 2, 4)), k_point)
+    if spec.orientation == "arm":
+        joints, fix, base = _arm(plan_positions, cum, start, goal, cfg, ctx)
+    else:
+        joints, fix, base = jnp.zeros((k, 7), cum.dtype), jnp.zeros((2, 3), cum.dtype), jnp.zeros((7,), cum.dtype)
+    curve = TrajCurve(plan_positions, cum, start, goal, key_s, jnp.zeros((A + 2, 4)), k_point, joints, fix, base)
     s_in = key_s[1:-1]
-    R = jax.vmap(lambda s: _planner_rotation(partial, s, ctx).wxyz)(s_in)
-    pos = jax.vmap(lambda s: _position(partial, s))(s_in)
-    T = jaxlie.SE3.from_rotation_and_translation(jaxlie.SO3(R), pos)
-    if spec.refocus:
-        T = refocus(T, ctx.target, jaxlie.SE3(ctx.T_eef_cam))
-        T = perturb_rotation(k_anchor, T, cfg.vrf_perturb_deg)
+    pos = jax.vmap(lambda s: _position(curve, s))(s_in)
+    if spec.orientation == "arm":
+        R = jax.vmap(lambda s: _arm_rotation(curve, s).wxyz)(s_in)
+        T = jaxlie.SE3.from_rotation_and_translation(jaxlie.SO3(R), pos)
+    else:
+        T = jaxlie.SE3.from_rotation_and_translation(geodesic_rotation(start, goal, u_key[1:-1, None]), pos)
+        if spec.refocus:
+            T = refocus(T, ctx.target, jaxlie.SE3(ctx.T_eef_cam))
+            T = perturb_rotation(k_anchor, T, cfg.vrf_perturb_deg)
     key_rot = jnp.concatenate([start[None, :4], T.rotation().wxyz, goal[None, :4]], axis=0)
-    return partial.replace(key_rot=key_rot)
+    return curve.replace(key_rot=key_rot)
 
 
 def _position(curve: TrajCurve, s) -> jax.Array:
-    k = curve.positions.shape[0]
-    tau = jnp.interp(s, curve.cum, jnp.arange(k, dtype=curve.cum.dtype))
-    return _lerp_rows(curve.positions, tau)
+    return _lerp_rows(curve.positions, _tau(curve, s))
 
 
 def eval_curve(curve: TrajCurve, s, index, ctx: PlanContext, cfg: ATGConfig, spec: VariantSpec) -> jax.Array:
     """The pose `(7,)` at arc length `s`; `index` (int) seeds the per-point perturbation."""
     p = _position(curve, s)
     if spec.orientation == "anchors":
+        # SLERP between consecutive keys (start, anchors, goal) at their arc lengths.
         a = jnp.clip(jnp.searchsorted(curve.key_s, s, side="right") - 1, 0, cfg.num_anchors)
         span = jnp.maximum(curve.key_s[a + 1] - curve.key_s[a], 1e-9)
         f = jnp.clip((s - curve.key_s[a]) / span, 0.0, 1.0)
         R0, R1 = jaxlie.SO3(curve.key_rot[a]), jaxlie.SO3(curve.key_rot[a + 1])
         R = R0 @ jaxlie.SO3.exp(f * (R0.inverse() @ R1).log())
     else:
-        R = _planner_rotation(curve, s, ctx)
-        if spec.orientation == "every_point":
+        R = _arm_rotation(curve, s)
+        if spec.refocus:  # mp_vrf: re-focus and perturb every point, no SLERP
             T = refocus(jaxlie.SE3.from_rotation_and_translation(R, p), ctx.target, jaxlie.SE3(ctx.T_eef_cam))
             T = perturb_rotation(jax.random.fold_in(curve.point_key, index), T, cfg.vrf_perturb_deg)
             R = T.rotation()
@@ -132,6 +182,24 @@ def eval_curve(curve: TrajCurve, s, index, ctx: PlanContext, cfg: ATGConfig, spe
     # Endpoints exactly: the sampled start and the bottleneck (paper Fig. 4a).
     pose = jnp.where(s <= 0.0, curve.start, pose)
     return jnp.where(s >= curve.length, curve.goal, pose)
+
+
+@jax.jit
+def arm_waypoint_rotations(curves: TrajCurve) -> jax.Array:
+    """`(n, k, 4)` the arm's orientations at the waypoints of batched "arm" curves."""
+    return jax.vmap(lambda c: jax.vmap(lambda s: _arm_rotation(c, s).wxyz)(c.cum))(curves)
+
+
+@jax.jit
+def arm_residuals(curves: TrajCurve) -> tuple[jax.Array, jax.Array]:
+    """How far the arm missed: `(n,)` largest waypoint position error (m) and `(n,)` largest
+    endpoint orientation fix (rad), of batched "arm" curves."""
+
+    def one(c):
+        p = jax.vmap(lambda q: panda_fk(q, c.base).translation())(c.joints)
+        return jnp.max(jnp.linalg.norm(p - c.positions, axis=-1)), jnp.max(jnp.linalg.norm(c.arm_fix, axis=-1))
+
+    return jax.vmap(one)(curves)
 
 
 @functools.partial(jax.jit, static_argnames=("num_points",))

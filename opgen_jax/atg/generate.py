@@ -20,15 +20,19 @@ from opgen_jax.atg.config import ATGConfig
 from opgen_jax.atg.curves import (
     allocate_points,
     anchor_positions,
+    arm_residuals,
+    arm_waypoint_rotations,
     batch_curves,
     check_poses,
     resample,
 )
-from opgen_jax.atg.planner import PlanContext, linear_paths, plan_batch
+from opgen_jax.atg.planner import PlanContext, linear_paths, plan_batch, refine_batch
 from opgen_jax.atg.starts import sample_starts
+from opgen_jax.atg.stats import object_points, step_angles, trajectory_stats
 from opgen_jax.atg.variants import variant_spec
 from opgen_jax.collision import EEFSpheres, SDFGrid, WarpMesh, eef_spheres, sphere_clearance
 from opgen_jax.errors import ConfigError
+from opgen_jax.geometry import Intrinsics
 
 __all__ = ["Trajectories", "generate_trajectories"]
 
@@ -87,14 +91,8 @@ def _passes(clear, height, active, cfg: ATGConfig) -> np.ndarray:
     return np.all(ok | ~active[..., None], axis=(-2, -1))
 
 
-@jax.jit
-def _step_angles(wxyz):
-    R0, R1 = jaxlie.SO3(wxyz[:-1]), jaxlie.SO3(wxyz[1:])
-    return jnp.linalg.norm((R0.inverse() @ R1).log(), axis=-1)
-
-
 def _rotation_steps_deg(poses: np.ndarray, ends: np.ndarray) -> np.ndarray:
-    ang = np.rad2deg(np.asarray(_step_angles(jnp.asarray(poses[:, :4]))))
+    ang = np.rad2deg(np.asarray(step_angles(jnp.asarray(poses[:, :4]))))
     same = np.ones(len(ang), bool)
     same[ends[:-1] - 1] = False  # the step from one episode's end to the next one's start
     return ang[same]
@@ -109,6 +107,7 @@ def generate_trajectories(
     T_eef_cam=None,
     *,
     spheres: EEFSpheres | None = None,
+    intrinsics: Intrinsics | None = None,
 ) -> tuple[Trajectories, dict]:
     """Anchored trajectory generation for one task and variant.
 
@@ -121,12 +120,18 @@ def generate_trajectories(
       cfg: the ATG config.
       T_eef_cam: `(7,)` camera calibration, default `default_T_eef_cam()`.
       spheres: EEF collision model, default `eef_spheres()`.
+      intrinsics: the wrist camera's intrinsics for the in-view statistics, default a 70 degree,
+        64 x 64 pinhole (the built-in demonstrations').
 
     Returns:
       The trajectories and stats: num_trajectories, num_points, collision_fraction (points with a
-      sphere penetrating the mesh, exact), margin_violation_fraction, table_violation_fraction,
-      min_clearance, dropped, planner_infeasible, reseeded, mean_path_length,
-      max_step_rotation_deg, max_step_length.
+      sphere penetrating `mesh_handle`'s mesh, exact), margin_violation_fraction,
+      table_violation_fraction, min_clearance, dropped, planner_infeasible, reseeded,
+      mean_path_length, max_step_rotation_deg, max_step_length, the view and turning statistics
+      of `atg.stats.trajectory_stats` (against `task.mesh`, the mesh the method planned with) and,
+      for the "arm" orientation rule, arm_position_error_max_m / arm_endpoint_fix_max_deg (how far
+      the Panda missed the planned positions / the start and goal orientations; the largest over
+      the kept trajectories).
     """
     from opgen_jax.world.task import default_T_eef_cam
 
@@ -160,8 +165,13 @@ def generate_trajectories(
         spheres=spheres,
         T_eef_cam=T_ec,
         target=target,
+        # The planner checks collisions with the orientation model the variant ends up with as far
+        # as it is known before planning: re-focused for the re-focusing variants, the start-goal
+        # geodesic otherwise (exact for no_vrf; a stand-in for the arm's orientations, which
+        # depend on the path: the exact check below drops what the stand-in missed). No residuals:
+        # no variant uses them.
         refocus_rotations=spec.refocus,
-        optimise_rotation=not spec.refocus,
+        optimise_rotation=False,
     )
     n = cfg.num_trajectories
     k_start, k_plan, k_curve = jax.random.split(key, 3)
@@ -189,7 +199,13 @@ def generate_trajectories(
         for r in range(1 + cfg.reseed_rounds):
             keys = jax.random.split(jax.random.fold_in(k_plan, r), n)
             new_plan = plan_batch(starts, goal, sdf, keys, ctx, cfg)
-            new_curves = batch_curves(new_plan, starts, goal, jax.random.split(jax.random.fold_in(k_curve, r), n), ctx, cfg, curve_spec)
+            ck = jax.random.split(jax.random.fold_in(k_curve, r), n)
+            new_curves = batch_curves(new_plan, starts, goal, ck, ctx, cfg, curve_spec)
+            if spec.orientation == "arm":
+                # second pass: clear the mesh with the arm's own orientations along the path
+                guide = arm_waypoint_rotations(new_curves)
+                new_plan = refine_batch(new_plan.positions, starts, goal, sdf, guide, ctx, cfg)
+                new_curves = batch_curves(new_plan, starts, goal, ck, ctx, cfg, curve_spec)
             feas = np.asarray(new_plan.feasible)
             clear, height, active = _exact_clearance(np.asarray(check_poses(new_curves, ctx, cfg, curve_spec)), spheres, mesh_handle, goal_np, cfg)
             ok = feas & _passes(clear, height, active, cfg)
@@ -236,6 +252,12 @@ def generate_trajectories(
     kept_idx = np.flatnonzero(keep)
     ends_np = np.cumsum(counts_np[kept_idx]).astype(np.int64)
     rot_steps = _rotation_steps_deg(poses, ends_np)
+    view = trajectory_stats(poses, ends_np, bottleneck, np.asarray(target), np.asarray(T_ec),
+                            intrinsics or Intrinsics.from_fov(70.0, 64, 64), object_points(task.mesh), n_app)
+    if spec.orientation == "arm":
+        pos_err, fix = (np.asarray(a)[kept_idx] for a in arm_residuals(curves))
+        view["arm_position_error_max_m"] = float(pos_err.max())
+        view["arm_endpoint_fix_max_deg"] = float(np.rad2deg(fix.max()))
     step_len = np.linalg.norm(np.diff(poses[:, 4:7], axis=0), axis=-1)
     same = np.ones(len(step_len), bool)
     same[ends_np[:-1] - 1] = False
@@ -259,6 +281,7 @@ def generate_trajectories(
         "approach_points": int(n_app),
         "max_step_rotation_deg": float(rot_steps.max()) if rot_steps.size else 0.0,
         "max_step_length": float(step_len[same].max()) if same.any() else 0.0,
+        **view,
     }
     traj = Trajectories(
         poses=poses.astype(np.float32),

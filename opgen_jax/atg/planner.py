@@ -5,8 +5,9 @@ interior waypoint positions and, optionally, small rotation residuals: the EEF o
 waypoint `i` is the geodesic (SLERP) between the start and goal orientations at `t = i / (k - 1)`,
 optionally re-focused on the object (variants whose final orientations are re-focused plan with
 those orientations, so the spheres it clears are where they will be), times `exp(omega_i)`.
-Positions carry the collision avoidance; the residuals let the planner turn the wrist where that
-helps, which gives the "planner's own orientations" of `mp_only` something beyond a pure SLERP.
+Positions carry the collision avoidance; the residuals (which no ATG variant uses, see
+`atg.variants`) would let the planner turn the wrist where that helps. `refine_batch` re-plans a
+path with given orientations (the arm's, for `mp_only` and `mp_vrf`).
 
 Cost = smoothness (velocity and acceleration integrals) + squared hinge of the SDF at the EEF
 spheres below `margin + buffer` + squared hinge of the spheres below the table + a small rotation
@@ -38,6 +39,7 @@ __all__ = [
     "plan_one",
     "plan_batch",
     "linear_paths",
+    "refine_batch",
 ]
 
 
@@ -115,7 +117,7 @@ def initial_paths(key: jax.Array, start_p: jax.Array, goal_p: jax.Array, target:
 
 
 def planner_rotations(
-    positions: jax.Array, omega: jax.Array, start: jax.Array, goal: jax.Array, ctx: PlanContext, t=None
+    positions: jax.Array, omega: jax.Array, start: jax.Array, goal: jax.Array, ctx: PlanContext, t=None, guide=None
 ) -> jaxlie.SO3:
     """The planner's EEF orientations at waypoints (or fractional times `t`), `(k,)` SO3.
 
@@ -124,6 +126,7 @@ def planner_rotations(
       omega: `(k, 3)` residuals at the times `t`.
       start, goal: `(7,)` endpoint poses.
       t: `(k,)` times in [0, 1]; default uniform over the waypoints.
+      guide: `(k, 4)` wxyz orientations that replace the geodesic (the arm's, see `refine_batch`).
     """
     k = positions.shape[0]
     if t is None:
@@ -132,6 +135,8 @@ def planner_rotations(
     R1 = jaxlie.SE3(goal).rotation()
     delta = (R0.inverse() @ R1).log()
     R = jaxlie.SO3(jnp.broadcast_to(R0.wxyz, (k, 4))) @ jaxlie.SO3.exp(t[:, None] * delta)
+    if guide is not None:
+        R = jaxlie.SO3(guide)
     if ctx.refocus_rotations:
         T = jaxlie.SE3.from_rotation_and_translation(R, positions)
         R = refocus(T, ctx.target, jaxlie.SE3(ctx.T_eef_cam)).rotation()
@@ -147,7 +152,7 @@ def _clearances(positions, rotations: jaxlie.SO3, sdf: SDFGrid, ctx: PlanContext
     return clear, height
 
 
-def path_cost(interior, start, goal, sdf: SDFGrid, ctx: PlanContext, cfg: ATGConfig):
+def path_cost(interior, start, goal, sdf: SDFGrid, ctx: PlanContext, cfg: ATGConfig, guide=None):
     """Scalar cost of one path and its smoothness part.
 
     Args:
@@ -165,7 +170,7 @@ def path_cost(interior, start, goal, sdf: SDFGrid, ctx: PlanContext, cfg: ATGCon
     acc = x[2:] - 2.0 * x[1:-1] + x[:-2]
     # Discretised integrals of |x'|^2 and |x''|^2 over t in [0, 1], so weights do not depend on k.
     smooth = cfg.w_vel * (k - 1) * jnp.sum(vel**2) + cfg.w_acc * (k - 1) ** 3 * jnp.sum(acc**2)
-    R = planner_rotations(x, om, start, goal, ctx)
+    R = planner_rotations(x, om, start, goal, ctx, guide=guide)
     # The orientation model (SLERP + re-focus) is a target, not a variable: no gradients through it
     # beyond the residuals, which keeps the optimisation well conditioned.
     R = jaxlie.SO3(jax.lax.stop_gradient(R.wxyz)) if not ctx.optimise_rotation else R
@@ -178,12 +183,12 @@ def path_cost(interior, start, goal, sdf: SDFGrid, ctx: PlanContext, cfg: ATGCon
     return total, smooth
 
 
-def _optimise(init, start, goal, sdf, ctx, cfg: ATGConfig):
+def _optimise(init, start, goal, sdf, ctx, cfg: ATGConfig, guide=None):
     """Adam on one seed path; returns the optimised interior `(positions, residuals)`."""
     sched = optax.cosine_decay_schedule(cfg.learning_rate, cfg.num_iters, alpha=0.1)
     opt = optax.adam(sched)
     params = (init[1:-1], jnp.zeros_like(init[1:-1]))
-    grad_fn = jax.grad(lambda p: path_cost(p, start, goal, sdf, ctx, cfg)[0])
+    grad_fn = jax.grad(lambda p: path_cost(p, start, goal, sdf, ctx, cfg, guide)[0])
 
     def step(carry, _):
         p, s = carry
@@ -195,7 +200,7 @@ def _optimise(init, start, goal, sdf, ctx, cfg: ATGConfig):
     return params
 
 
-def _assess(interior, start, goal, sdf, ctx, cfg: ATGConfig):
+def _assess(interior, start, goal, sdf, ctx, cfg: ATGConfig, guide=None):
     """Full path, residuals, min clearance (goal zone excluded), table ok, smoothness."""
     pos_in, om_in = interior
     x = jnp.concatenate([start[None, 4:], pos_in, goal[None, 4:]], axis=0)
@@ -203,11 +208,11 @@ def _assess(interior, start, goal, sdf, ctx, cfg: ATGConfig):
     om = jnp.concatenate([z, om_in, z], axis=0)
     if not ctx.optimise_rotation:
         om = jnp.zeros_like(om)
-    clear, height = _clearances(x, planner_rotations(x, om, start, goal, ctx), sdf, ctx)
+    clear, height = _clearances(x, planner_rotations(x, om, start, goal, ctx, guide=guide), sdf, ctx)
     active = (jnp.linalg.norm(x - goal[4:], axis=-1) > cfg.goal_exempt_radius)[:, None]
     min_clear = jnp.min(jnp.where(active, clear, jnp.inf))
     table_ok = jnp.all(jnp.where(active, height >= cfg.table_height + cfg.table_margin, True))
-    _, smooth = path_cost(interior, start, goal, sdf, ctx, cfg)
+    _, smooth = path_cost(interior, start, goal, sdf, ctx, cfg, guide)
     return x, om, min_clear, table_ok, smooth
 
 
@@ -241,6 +246,28 @@ def plan_one(start, goal, sdf: SDFGrid, key: jax.Array, cfg: ATGConfig, ctx: Pla
 def plan_batch(starts, goal, sdf: SDFGrid, keys, ctx: PlanContext, cfg: ATGConfig) -> PlanResult:
     """`jit(vmap(plan_one))` over starts `(n, 7)` and keys `(n, 2)`; results batched `(n, ...)`."""
     return jax.vmap(lambda s, k: plan_one(s, goal, sdf, k, cfg, ctx))(starts, keys)
+
+
+@functools.partial(jax.jit, static_argnames=("cfg",))
+def refine_batch(paths, starts, goal, sdf: SDFGrid, guide, ctx: PlanContext, cfg: ATGConfig) -> PlanResult:
+    """Re-optimises planned paths `(n, k, 3)` with given orientations `(n, k, 4)` at the waypoints.
+
+    The "arm" orientation rule (`mp_only`, `mp_vrf`) only knows its orientations once a path
+    exists (the arm follows the path): the first plan uses the geodesic as a stand-in, this second
+    pass, warm-started from it, clears the mesh with the arm's orientations (re-focused where
+    `ctx.refocus_rotations`).
+
+    Returns:
+      Batched `PlanResult`s.
+    """
+
+    def one(x0, start, g):
+        params = _optimise(x0, start, goal, sdf, ctx, cfg, g)
+        x, om, min_clear, table_ok, smooth = _assess(params, start, goal, sdf, ctx, cfg, g)
+        ok = (min_clear >= cfg.collision_margin) & table_ok
+        return PlanResult(positions=x, omega=om, feasible=ok, min_clearance=min_clear, cost=smooth)
+
+    return jax.vmap(one)(paths, starts, guide)
 
 
 @functools.partial(jax.jit, static_argnames=("cfg",))

@@ -1,4 +1,33 @@
-"""The ATG variants of the paper's Table II, as data: a registry of `VariantSpec` rows."""
+"""The ATG variants of the paper's Table II, as data: a registry of `VariantSpec` rows.
+
+The paper (§IV, "How would different trajectory generation pipelines affect the performance?")
+ablates four implementations against OP; its words, and what each variant does here (same
+starts, same planner for all but `linear`; docs/ablations.md has the long form):
+
+- `op`, "OP": §III-C: a collision-free trajectory from the start to the bottleneck, "anchor
+  points are uniformly sampled along this trajectory ... we fix its position while adjusting its
+  orientation to ensure that the camera remains focused on the target object. To enhance
+  generalisation, small perturbations are added to the orientation ... Finally, to ensure smooth
+  rotational transitions between consecutive anchor points, the start and end points, we apply
+  spherical linear interpolation (SLERP)". Here: planned path; anchors uniform in arc length;
+  each anchor re-focused and perturbed by at most `atg.vrf_perturb_deg`; SLERP between the start,
+  the anchors and the goal.
+- `no_vrf`, "w/o VRF": "removing the view re-focus (w/o VRF) module". The same path and anchors
+  and SLERP, without re-focus and without its perturbation: an anchor keeps the orientation it
+  has before re-focus, the start-goal geodesic at its arc-length fraction, so the whole
+  trajectory turns along that geodesic.
+- `mp_only`, "MP only": "using only motion planning (MP only), without VRF or SLERP
+  interpolation". The planner's own poses: planned positions, orientations from a Franka Panda
+  arm following the path with minimum joint motion (`atg.arm.joint_path`), ending in the goal
+  pose; no anchors, no SLERP, no re-focus. The orientation neither faces the object nor follows
+  the start-goal geodesic (a motion planner optimising joints for smoothness and collision does
+  not look at the object).
+- `mp_vrf`, "MP + VRF": "applying VRF at all motion-planned trajectory points without SLERP".
+  `mp_only`'s poses with every one re-focused and independently perturbed; no SLERP.
+- `linear`, "Linear": "a linear variant (Linear) without collision-free planning". A straight
+  line from the start to the goal with `op`'s anchors, re-focus and SLERP; no collision avoidance
+  (nothing is dropped for colliding).
+"""
 
 from __future__ import annotations
 
@@ -6,16 +35,20 @@ from typing import NamedTuple
 
 from opgen_jax.errors import ConfigError
 
-__all__ = ["VariantSpec", "VARIANTS", "variant_spec"]
+__all__ = ["VariantSpec", "VARIANTS", "variant_spec", "ORIENTATION_RULES"]
+
+ORIENTATION_RULES = ("anchors", "arm")
 
 
 class VariantSpec(NamedTuple):
     """One row of the variant table (docs/ablations.md), as data.
 
     Attributes:
-      plan: collision-free planner (else straight lines).
-      orientation: "anchors", "planner" or "every_point".
-      refocus: re-focus the anchors (or every point) on the object.
+      plan: collision-free planner (else a straight line, no collision avoidance).
+      orientation: "anchors" (anchors on the start-goal geodesic, SLERP between them) or "arm"
+        (the Panda arm's orientation along the planned path; no anchors, no SLERP).
+      refocus: view re-focus with its perturbation: of the anchors ("anchors") or of every point
+        ("arm").
     """
 
     plan: bool
@@ -26,8 +59,8 @@ class VariantSpec(NamedTuple):
 VARIANTS: dict[str, VariantSpec] = {
     "op": VariantSpec(plan=True, orientation="anchors", refocus=True),
     "no_vrf": VariantSpec(plan=True, orientation="anchors", refocus=False),
-    "mp_only": VariantSpec(plan=True, orientation="planner", refocus=False),
-    "mp_vrf": VariantSpec(plan=True, orientation="every_point", refocus=True),
+    "mp_only": VariantSpec(plan=True, orientation="arm", refocus=False),
+    "mp_vrf": VariantSpec(plan=True, orientation="arm", refocus=True),
     "linear": VariantSpec(plan=False, orientation="anchors", refocus=True),
 }
 
