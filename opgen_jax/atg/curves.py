@@ -86,8 +86,13 @@ def _tau(curve: TrajCurve, s) -> jax.Array:
 
 
 def geodesic_rotation(start, goal, u) -> jaxlie.SO3:
-    """The start-goal geodesic (SLERP) at fraction `u` in [0, 1]: `R0 exp(u log(R0^-1 R1))`."""
-    R0, R1 = jaxlie.SO3(start[:4]), jaxlie.SO3(goal[:4])
+    """The start-goal geodesic (SLERP) at fraction `u` in [0, 1]: `R0 exp(u log(R0^-1 R1))`.
+
+    Args:
+      start, goal: `(*, 7)` wxyz_xyz poses (broadcast against `u`'s leading axes).
+      u: `(*, 1)` fractions.
+    """
+    R0, R1 = jaxlie.SO3(start[..., :4]), jaxlie.SO3(goal[..., :4])
     return R0 @ jaxlie.SO3.exp(u * (R0.inverse() @ R1).log())
 
 

@@ -57,6 +57,18 @@ def step_angles(wxyz):
 
 
 @jax.jit
+def _jitter(wxyz):
+    """Angle of each interior orientation from the midpoint SLERP of its neighbours, `(n - 2,)`.
+
+    Second order in the step for a smooth orientation profile; of the order of the perturbation
+    for one perturbed independently at every point (`mp_vrf`).
+    """
+    R0, R1, R2 = jaxlie.SO3(wxyz[:-2]), jaxlie.SO3(wxyz[1:-1]), jaxlie.SO3(wxyz[2:])
+    mid = R0 @ jaxlie.SO3.exp(0.5 * (R0.inverse() @ R2).log())
+    return jnp.linalg.norm((mid.inverse() @ R1).log(), axis=-1)
+
+
+@jax.jit
 def _geodesic_deviation(wxyz, start, goal, u):
     R = geodesic_rotation(start, goal, u[:, None])
     return jnp.linalg.norm((R.inverse() @ jaxlie.SO3(wxyz)).log(), axis=-1)
@@ -100,7 +112,9 @@ def trajectory_stats(
       centre from the camera's optical axis), `rot_step_{mean,p95}_deg` and
       `rot_step_near_goal_{mean,p95}_deg` (rotation between consecutive poses; near goal: both
       poses 3-8 cm from the bottleneck), `geodesic_deviation_{mean,max}_deg` (angle of each
-      planned pose from the start-goal geodesic at its arc-length fraction).
+      planned pose from the start-goal geodesic at its arc-length fraction),
+      `rot_jitter_median_deg` (angle of each planned orientation from the midpoint SLERP of its
+      neighbours: near 0 for a smooth profile, a few degrees for per-point perturbations).
     """
     poses = np.asarray(poses, np.float32)
     ends = np.asarray(episode_ends, np.int64)
@@ -114,19 +128,22 @@ def trajectory_stats(
     d = np.linalg.norm(poses[:, 4:7] - np.asarray(bottleneck, np.float32)[4:7], axis=-1)
     near = same & (d[:-1] >= NEAR_GOAL_M[0]) & (d[:-1] <= NEAR_GOAL_M[1]) & (d[1:] >= NEAR_GOAL_M[0]) \
         & (d[1:] <= NEAR_GOAL_M[1])
-    dev = []
+    dev, jit = [], []
     lo = 0
     for e in ends:
         ep = poses[lo:int(e) - approach_points] if approach_points else poses[lo:int(e)]
         lo = int(e)
         if len(ep) < 2:
             continue
+        if len(ep) >= 3:
+            jit.append(np.asarray(_jitter(jnp.asarray(ep[:, :4]))))
         seg = np.linalg.norm(np.diff(ep[:, 4:7], axis=0), axis=-1)
         cum = np.concatenate([[0.0], np.cumsum(seg)])
         u = cum / max(cum[-1], 1e-9)
         dev.append(np.asarray(_geodesic_deviation(jnp.asarray(ep[:, :4]), jnp.asarray(ep[0]), jnp.asarray(ep[-1]),
                                                   jnp.asarray(u, jnp.float32))))
     dev = np.rad2deg(np.concatenate(dev)) if dev else np.zeros(0)
+    jit = np.rad2deg(np.concatenate(jit)) if jit else np.zeros(0)
     return {
         "in_view_fraction": float(np.mean(centre_in)),
         "object_in_view_fraction": float(np.mean(frac)),
@@ -140,4 +157,5 @@ def trajectory_stats(
         "rot_steps_near_goal": int(near.sum()),
         "geodesic_deviation_mean_deg": _mean(dev),
         "geodesic_deviation_max_deg": float(dev.max()) if dev.size else float("nan"),
+        "rot_jitter_median_deg": float(np.median(jit)) if jit.size else float("nan"),
     }

@@ -1,0 +1,154 @@
+"""Every pair of ATG variants is told apart on the same starts, from their outputs alone (issue 16).
+
+Four observable features, each tied to one ingredient of the paper's Table II variants:
+straight (no planner: `linear`), on the start-goal geodesic (anchors without re-focus: `no_vrf`),
+focused (re-focus: `op`, `mp_vrf`, `linear`) and jittery (per-point perturbation: `mp_vrf`). The
+five signatures differ pairwise, so no variant can silently collapse into another.
+"""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import jaxlie
+import numpy as np
+import pytest
+
+from opgen_jax.atg import VARIANTS, ATGConfig, generate_trajectories, refocus, sample_starts
+from opgen_jax.atg.curves import geodesic_rotation
+from opgen_jax.collision import WarpMesh, bake_sdf
+from opgen_jax.world.task import default_T_eef_cam
+
+from .scene import box_task
+
+CFG = ATGConfig(num_points=240, num_trajectories=4, num_seeds=3, num_waypoints=12, num_iters=50, num_anchors=4,
+                check_points=24, azimuth_range_deg=(60.0, 120.0))
+T_EC = jaxlie.SE3(jnp.asarray(default_T_eef_cam(), jnp.float32))
+# Feature thresholds. Re-focused poses miss the centre by the perturbation's lever arm (5 deg at
+# ~0.3 m: ~3 cm at most, ~1 cm typical); un-focused ones by the geodesic's or the arm's drift.
+FOCUSED_M = 0.02
+GEODESIC_DEG = 0.1  # float32 SLERP of the same rotations
+STRAIGHT_M = 1e-4
+JITTER_DEG = 0.5  # smooth profiles: second order in a ~1 deg step; perturbed: ~2 deg
+
+
+@pytest.fixture(scope="module")
+def scene():
+    task = box_task()
+    handle = WarpMesh(task.mesh, device="cpu")
+    return task, handle, bake_sdf(handle, voxel_size=0.01, padding=0.05)
+
+
+@pytest.fixture(scope="module")
+def runs(scene):
+    task, handle, sdf = scene
+    return {v: generate_trajectories(jax.random.key(3), task, sdf, handle, dataclasses.replace(CFG, variant=v))
+            for v in VARIANTS}
+
+
+def _pre_grasp(task):
+    g = np.asarray(task.bottleneck, np.float64).copy()
+    g[4:7] -= CFG.approach_m * np.asarray(jaxlie.SO3(jnp.asarray(g[:4])).as_matrix())[:, 2]
+    return g
+
+
+def _straight(traj, task, n_app) -> bool:
+    """Every planned position (the straight approach excluded) lies on the line from its start to the
+    pre-grasp pose."""
+    goal = _pre_grasp(task)[4:7]
+    worst = 0.0
+    for j in range(traj.num_trajectories):
+        p = traj.episode(j)[: -n_app or None, 4:7].astype(np.float64)
+        d = (goal - p[0]) / np.linalg.norm(goal - p[0])
+        off = (p - p[0]) - ((p - p[0]) @ d)[:, None] * d
+        worst = max(worst, float(np.abs(off).max()))
+    return worst < STRAIGHT_M
+
+
+def _signature(variant, runs, task):
+    traj, st = runs[variant]
+    return (_straight(traj, task, st["approach_points"]), st["geodesic_deviation_max_deg"] < GEODESIC_DEG, st["axis_miss_median_m"] < FOCUSED_M,
+            st["rot_jitter_median_deg"] > JITTER_DEG)
+
+
+EXPECTED = {  # straight, on the geodesic, focused, jittery
+    "op": (False, False, True, False),
+    "no_vrf": (False, True, False, False),
+    "mp_only": (False, False, False, False),
+    "mp_vrf": (False, False, True, True),
+    "linear": (True, False, True, False),
+}
+
+
+@pytest.mark.parametrize("variant", sorted(EXPECTED))
+def test_variant_signature(runs, scene, variant):
+    assert _signature(variant, runs, scene[0]) == EXPECTED[variant], runs[variant][1]
+
+
+def test_signatures_differ_pairwise(runs, scene):
+    sigs = {v: _signature(v, runs, scene[0]) for v in VARIANTS}
+    assert len(set(sigs.values())) == len(VARIANTS), sigs
+
+
+def test_every_variant_starts_from_the_same_starts(scene, runs):
+    task = scene[0]
+    starts = np.asarray(sample_starts(jax.random.split(jax.random.key(3), 3)[0], task, CFG.num_trajectories,
+                                      azimuth_range_deg=CFG.azimuth_range_deg, perturb_deg=CFG.start_perturb_deg))
+    for v, (traj, _) in runs.items():
+        # kept trajectories are a subset of the same sampled starts, in order
+        idx = [int(np.argmin(np.abs(starts - s).sum(-1))) for s in traj.starts]
+        np.testing.assert_allclose(traj.starts, starts[idx], atol=1e-6, err_msg=v)
+        assert idx == sorted(set(idx)), v
+
+
+def _anchor_geodesic(traj, task):
+    """`(n, A)` SO3 of the start-goal geodesic at the anchors' arc-length fractions."""
+    A = CFG.num_anchors
+    u = np.arange(1, A + 1) / (A + 1)
+    goal = jnp.asarray(_pre_grasp(task), jnp.float32)
+    return geodesic_rotation(jnp.asarray(traj.starts)[:, None], goal, jnp.asarray(u, jnp.float32)[None, :, None])
+
+
+def test_no_vrf_anchors_are_on_the_geodesic_op_anchors_are_refocused_and_perturbed(runs, scene):
+    task = scene[0]
+    for v in ("no_vrf", "op"):
+        traj, _ = runs[v]
+        geo = _anchor_geodesic(traj, task)
+        T_geo = jaxlie.SE3.from_rotation_and_translation(geo, jnp.asarray(traj.anchors[..., 4:]))
+        anc = jaxlie.SE3(jnp.asarray(traj.anchors))
+        to_geo = np.rad2deg(np.asarray(jnp.linalg.norm((geo.inverse() @ anc.rotation()).log(), axis=-1)))
+        exact = refocus(T_geo, jnp.asarray(task.object_center, jnp.float32), T_EC).rotation()
+        pert = np.rad2deg(np.asarray(jnp.linalg.norm((exact.inverse() @ anc.rotation()).log(), axis=-1)))
+        if v == "no_vrf":
+            assert to_geo.max() < GEODESIC_DEG  # no re-focus, no perturbation
+        else:
+            assert to_geo.min() > 1.0  # re-focused away from the geodesic
+            assert pert.max() <= CFG.vrf_perturb_deg + 1e-3  # the perturbation is bounded ...
+            assert pert.mean() > 0.2 * CFG.vrf_perturb_deg  # ... and present (uniform in [0, 5] deg)
+
+
+def test_mp_only_follows_the_arm_not_the_geodesic(runs):
+    _, st = runs["mp_only"]
+    assert st["geodesic_deviation_mean_deg"] > 5.0
+    assert st["axis_miss_median_m"] > 2 * runs["op"][1]["axis_miss_median_m"]
+    assert np.isfinite(st["arm_position_error_max_m"]) and np.isfinite(st["arm_endpoint_fix_max_deg"])
+
+
+def test_refocus_error_ordering(runs):
+    miss = {v: runs[v][1]["axis_miss_median_m"] for v in VARIANTS}
+    assert max(miss["op"], miss["mp_vrf"]) < min(miss["no_vrf"], miss["mp_only"]), miss
+
+
+def test_linear_keeps_every_path(runs):
+    # no collision avoidance: nothing is dropped (test_generate.py shows it colliding)
+    assert runs["linear"][1]["dropped"] == 0
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_stats_are_complete_and_in_range(runs, variant):
+    st = runs[variant][1]
+    for k in ("in_view_fraction", "object_in_view_fraction"):
+        assert 0.0 <= st[k] <= 1.0
+    assert 0.0 <= st["axis_miss_median_m"] <= st["axis_miss_p95_m"]
+    assert st["rot_steps_near_goal"] > 0 and st["rot_step_near_goal_mean_deg"] <= st["rot_step_near_goal_p95_deg"] + 1e-9
+    assert ("arm_position_error_max_m" in st) == (VARIANTS[variant].orientation == "arm")
