@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import jaxlie
 
-from opgen_jax.atg.trajectories import eval_curve, make_curve
+from opgen_jax.atg.curves import eval_curve, make_curve
 from opgen_jax.geometry import relative, se3_to_pose6
 
 __all__ = ["plan_actions", "where_rows"]

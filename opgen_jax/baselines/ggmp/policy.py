@@ -16,7 +16,7 @@ import trimesh
 from opgen_jax.atg.config import ATGConfig
 from opgen_jax.atg.planner import PlanContext, linear_paths, plan_batch
 from opgen_jax.atg.starts import sample_starts
-from opgen_jax.atg.trajectories import variant_spec
+from opgen_jax.atg.variants import variant_spec
 from opgen_jax.baselines.ggmp.estimate import camera_from_params, params_from_camera, pose_scores
 from opgen_jax.baselines.ggmp.plan import plan_actions, where_rows
 from opgen_jax.collision import SDFConfig, bake_sdf, eef_spheres
