@@ -340,14 +340,23 @@ class Pipeline:
         from opgen_jax.mesh import chamfer_distance
 
         metrics["mesh"]["chamfer_to_true_m"] = float(chamfer_distance(mesh, self.task.mesh))
+        if self.spec.renderer is not None:  # evaluation: the dataset's images against the true object
+            metrics["training"] = self.training_silhouettes(demo, res.get("radius"))
         metrics["timings"] = res.get("timings", {})
         write_json(metrics, self.run.path("generation", "metrics.json"))
 
-    def nerf_cfg(self):
-        """The field config with its scene box around the demo's object centre."""
+    def object_center(self) -> np.ndarray:
+        """The object centre as the method knows it: estimated from the demo's masks and camera
+        poses (`generation.centre.demo_object_center`), never the task's or the demo's true one."""
+        from opgen_jax.generation.centre import demo_object_center
+
+        return demo_object_center(self.demo())
+
+    def nerf_cfg(self, center=None):
+        """The field config with its scene box around the estimated object centre (or `center`)."""
         c = self.cfg.nerf
-        center = tuple(float(x) for x in np.asarray(self.task.object_center))
-        return dataclasses.replace(c, center=center)
+        center = self.object_center() if center is None else center
+        return dataclasses.replace(c, center=tuple(float(x) for x in np.asarray(center)))
 
     def mesh(self):
         import trimesh
@@ -362,9 +371,17 @@ class Pipeline:
                   self._atg, log=self.log)
 
     def planning_task(self, demo):
-        """The task as the method knows it: the generated mesh, the demo's bottleneck and centre."""
-        return dataclasses.replace(self.task, mesh=self.mesh(), bottleneck=np.asarray(demo.bottleneck_pose, np.float64),
-                                   object_center=np.asarray(demo.object_center, np.float64))
+        """The task as the method knows it: the generated mesh, the demo's bottleneck, skill phase
+        and estimated centre, and the task's specification (kind, start workspace); nothing of
+        the true object."""
+        from opgen_jax.world.task import Skill, Task
+
+        sl = demo.skill_slice
+        return Task(name=self.task.name, kind=self.task.kind, mesh=self.mesh(),
+                    object_center=self.object_center(), bottleneck=np.asarray(demo.bottleneck_pose, np.float64),
+                    skill=Skill(eef_poses=np.asarray(demo.eef_poses[sl], np.float64),
+                                gripper=np.asarray(demo.gripper[sl], np.float32)),
+                    workspace=self.task.workspace, bottleneck_threshold=float(demo.bottleneck_threshold))
 
     def _atg(self) -> None:
         from opgen_jax.atg import generate_trajectories
@@ -427,11 +444,12 @@ class Pipeline:
         if renderer == "generator":
             from opgen_jax.demo import segment_object
             from opgen_jax.generation import get_generator
-            from opgen_jax.generation.select import input_views, select_input_frames
+            from opgen_jax.generation.stage import generation_inputs, generator_task
 
             gcfg = dataclasses.replace(self.cfg.generator, generator=generator_name(self.cfg))
-            gen = get_generator(gcfg.generator, gcfg, task=self.task, device=self.device)
-            inputs = input_views(demo, select_input_frames(demo, gcfg.n_inputs))
+            gen = get_generator(gcfg.generator, gcfg, task=generator_task(gcfg.generator, self.task),
+                                device=self.device)
+            inputs = generation_inputs(demo, gcfg)[1]  # as the generation stage gives them (depth for pcd)
             key = _key(self.cfg, "render")
 
             def render_gen(cams):
@@ -440,6 +458,47 @@ class Pipeline:
 
             return render_gen
         raise ConfigError(f"unknown augment.renderer '{renderer}'; valid: {', '.join(AUGMENT_RENDERERS)}")
+
+    def training_masks_fn(self, demo):
+        """`cameras -> (N, H, W) bool`: the object masks of the images `render_fn` gives the dataset."""
+        choice = self.cfg.augment.renderer
+        renderer = self.spec.renderer if choice in ("field", "mesh") else choice
+        if renderer == "field" and choice == "mesh":
+            fn = gt_segmented_renderer(self.mesh(), self.device, with_masks=True, unlit=True)
+            return lambda cams: np.asarray(fn(cams)[1])
+        if renderer == "field":
+            from opgen_jax import nerf
+
+            field = nerf.load_field(self.run.root / "nerf")
+            return lambda cams: np.asarray(nerf.render(field, cams)[2]) >= 0.5
+        if renderer == "gt":
+            fn = gt_segmented_renderer(self.task.mesh, self.device, with_masks=True)
+            return lambda cams: np.asarray(fn(cams)[1])
+        from opgen_jax.generation import get_generator
+        from opgen_jax.generation.stage import generation_inputs, generator_task
+
+        gcfg = dataclasses.replace(self.cfg.generator, generator=generator_name(self.cfg))
+        gen = get_generator(gcfg.generator, gcfg, task=generator_task(gcfg.generator, self.task), device=self.device)
+        inputs = generation_inputs(demo, gcfg)[1]
+        return lambda cams: np.asarray(gen.generate(inputs, cams, _key(self.cfg, "render")).masks)
+
+    def training_silhouettes(self, demo, radius: float | None = None) -> dict:
+        """Silhouette area ratio and IoU of the dataset's images against the true object near the
+        bottleneck and around it (`generation.stage.silhouette_metrics`): an evaluation measurement,
+        written to generation/metrics.json and never fed back into the method."""
+        from opgen_jax.generation.stage import metrics_scan, silhouette_metrics
+
+        g = self.cfg.generator
+        centre = np.asarray(self.task.object_center, np.float64)
+        if radius is None:
+            radius = g.radius or float(np.median(np.linalg.norm(
+                np.asarray(demo.cam_poses[demo.motion_slice], np.float64)[:, 4:7] - centre, axis=1)))
+        scan = metrics_scan(centre, radius, g, demo.intrinsics)
+        gt = gt_segmented_renderer(self.task.mesh, self.device, with_masks=True)
+        out = silhouette_metrics(self.training_masks_fn(demo), lambda cams: np.asarray(gt(cams)[1]), demo, scan,
+                                 centre, g.n_azimuth_bins)
+        out["renderer"] = self.cfg.augment.renderer
+        return out
 
     def _dataset(self) -> None:
         from opgen_jax.augment.stage import build_dataset
@@ -550,7 +609,7 @@ class Pipeline:
         _, inputs, queries, _, _ = generation_inputs(demo, gcfg)
         views = get_generator("scan", gcfg, task=self.task, device=self.device).generate(inputs, queries, k_gen)
         self.log(f"[simfield] fitting the simulator's field to {len(views)} ground-truth scan views")
-        field = nerf.fit(views, self.nerf_cfg(), k_fit)
+        field = nerf.fit(views, self.nerf_cfg(self.task.object_center), k_fit)  # the simulator: the truth is fine
         # fidelity where it matters: the demo's own (segmented, ground-truth) frames
         idx = np.linspace(0, len(demo.images) - 1, min(16, len(demo.images))).round().astype(int)
         rgb, _, _ = nerf.render(field, Cameras(poses=np.asarray(demo.cam_poses[idx], np.float32),
@@ -612,7 +671,7 @@ class Pipeline:
             return nerf.to_uint8(rgb)
 
         return make_ggmp_policy(render_model, self.mesh(), np.asarray(demo.bottleneck_pose),
-                                np.asarray(demo.object_center), demo.T_eef_cam, demo.intrinsics,
+                                self.object_center(), demo.T_eef_cam, demo.intrinsics,
                                 self.task.workspace, self.cfg.atg, _key(self.cfg, "ggmp"), device=self.device,
                                 max_steps=self.cfg.eval.max_steps, sdf_cfg=self.cfg.sdf,
                                 n_candidates=g.n_candidates, refine_iters=g.refine_iters, n_local=g.n_local,

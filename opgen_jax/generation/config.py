@@ -79,7 +79,10 @@ class HullConfig:
         conservative (the carve contains the true surface); the default -0.4 carves tighter,
         which halves the Chamfer distance and raises SSIM at 48-64 px, with the surface then
         lying on the carve's boundary voxels rather than strictly inside them.
-      use_depth: also carve free space in front of the observed depth (RGB-D inputs).
+      use_depth: also carve free space in front of the observed depth, and keep the voxels
+        holding observed depth points (`keep_observed`). Off by default: the paper's method is
+        RGB only ("the depth images are only used for another baseline", OP-PCD); the inputs then
+        carry no depth at all (`generation.stage.generation_inputs`). On = an RGB-D variant.
       depth_margin: voxels are free only if they lie this far (m) in front of the observed surface.
       symmetry: "revolve" keeps the solid of revolution about a fitted vertical axis made of the
         rings (one voxel wide) filled all round (the seen side bounds the unseen one);
@@ -95,8 +98,8 @@ class HullConfig:
       relight: de-shade the input colours by the hull's own shading (albedo) and render under the
         scene's light, as the GT renders; False bakes the inputs' shading and renders unlit.
       min_shade: floor of the hull's shading when de-shading (bounds the albedo of dark pixels).
-      keep_observed: after symmetry completion, put back the carved voxels that hold observed
-        depth points (asymmetric parts the inputs saw, e.g. a handle).
+      keep_observed: with `use_depth`, after symmetry completion, put back the carved voxels that
+        hold observed depth points (asymmetric parts the inputs saw, e.g. a handle).
       keep_observed_dilate: ... dilated by this many voxels.
       revolve_min_fraction: a ring about the axis is kept if at least this fraction of it is
         carved (1 = the intersection over all azimuths).
@@ -112,7 +115,7 @@ class HullConfig:
     resolution: int = 64
     half_size: float = 0.15
     mask_margin_px: float = -0.4
-    use_depth: bool = True
+    use_depth: bool = False
     depth_margin: float = 0.01
     symmetry: str = "revolve"
     smooth_sigma: float = 0.8

@@ -1,17 +1,21 @@
 """`hull`: completion from the input frames by space carving, a table/workspace prior and symmetry.
 
+RGB only by default, as the paper's method (its depth images are "only used for another
+baseline", OP-PCD): the inputs' masks, colours, poses and intrinsics, and an object centre
+estimated from the masks (`opgen_jax.generation.centre`). It never reads the true object.
+
 1. Carve a voxel grid (the workspace cube around the object centre): a voxel survives if, in every
-   input view where it is in frame, it projects inside the (slightly dilated) object mask and, with
-   RGB-D inputs, not in front of the observed surface (free space). Voxels below the table (z < 0)
-   or never in frame are empty.
+   input view where it is in frame, it projects inside the (slightly dilated) object mask and,
+   only with the documented option `use_depth` (RGB-D inputs, off by default), not in front of the
+   observed surface (free space). Voxels below the table (z < 0) or never in frame are empty.
 2. Symmetry completion. Five frames from one side leave the back unconstrained: the carve extends
    behind the object along the viewing rays, while the seen side is pinned by masks and depth.
    "revolve" (default) keeps the solid of revolution about a vertical axis (fitted: the axis near
    the centre whose solid keeps the most of the carve) made of the rings filled all round, so the
    tight seen side bounds the unseen one; "mirror_view" intersects the carve with its mirror image
    through the vertical plane through the centre facing the mean view direction; "mirror_side"
-   mirrors left-right; "none" keeps the raw carve. Then voxels holding observed depth points are
-   put back (`keep_observed`): what the depth saw is there, symmetric or not (a mug's handle).
+   mirrors left-right; "none" keeps the raw carve. With `use_depth`, voxels holding observed depth
+   points are then put back (`keep_observed`): what the depth saw is there, symmetric or not.
    On the six built-in tasks at 64 px, revolve beats the mirror on the opposite side's SSIM and on
    Chamfer distance for every object, including non-round ones (the kept observed voxels carry their
    shape); for a long horizontal object (the drill) the unseen core it adds is a disc, not the part.
@@ -40,11 +44,14 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from opgen_jax.errors import GeneratorError
+from opgen_jax.generation.centre import estimate_object_center
 from opgen_jax.generation.config import HullConfig
 from opgen_jax.generation.protocol import Generator, project, register_generator
 from opgen_jax.geometry import Cameras, Views
 
 __all__ = ["HullModel", "carve", "mirror_normal", "estimate_center", "fit_axis", "hull_model", "render_hull", "make_hull"]
+
+estimate_center = estimate_object_center  # the name this module exported before the centre had its own module
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -82,20 +89,6 @@ class HullModel:
         out = np.zeros(len(idx), bool)
         out[ok] = occ[idx[ok, 0], idx[ok, 1], idx[ok, 2]]
         return out
-
-
-def estimate_center(views: Views) -> np.ndarray:
-    """Least-squares point nearest to all the input cameras' optical axes (they look at the object)."""
-    from opgen_jax.generation.protocol import cam_to_world
-
-    T = cam_to_world(np.asarray(views.cameras.poses))
-    A, b = np.zeros((3, 3)), np.zeros(3)
-    for Ti in T:
-        d = Ti[:3, 2]
-        P = np.eye(3) - np.outer(d, d)
-        A += P
-        b += P @ Ti[:3, 3]
-    return np.linalg.lstsq(A + 1e-9 * np.eye(3), b, rcond=None)[0]
 
 
 def mirror_normal(views: Views, center: np.ndarray, symmetry: str) -> np.ndarray:
@@ -319,7 +312,8 @@ def _fill_unseen(v: np.ndarray, seen: np.ndarray, colours: np.ndarray, cfg: Hull
 
 def _inputs_digest(views: Views, center, cfg: HullConfig) -> str:
     h = hashlib.sha1()
-    for a in (views.images, views.masks, views.cameras.poses, views.depth, center):
+    depth = views.depth if cfg.use_depth else None  # unused without use_depth: not part of the key
+    for a in (views.images, views.masks, views.cameras.poses, depth, center):
         if a is not None:
             h.update(np.ascontiguousarray(np.asarray(a)).tobytes())
     h.update(repr(dataclasses.asdict(cfg)).encode())
@@ -334,10 +328,11 @@ def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = Non
     """Carves, completes, meshes and colours the object seen in `views` (memoised on the inputs).
 
     Args:
-      views: the posed input frames (masks required; depth used when present and `cfg.use_depth`).
+      views: the posed input frames (masks required; depth used only when present and
+        `cfg.use_depth`).
       cfg: hull options.
-      center: `(3,)` object centre (bounds and mirror plane); default: the point nearest to the
-        inputs' optical axes.
+      center: `(3,)` object centre (bounds and mirror plane); default `estimate_object_center`
+        of the inputs (the point nearest to the rays through their masks' centroids).
       device: warp device for the z-buffer renders.
 
     Returns:
@@ -348,7 +343,7 @@ def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = Non
     """
     from opgen_jax.world.render import build_scene, render
 
-    center = estimate_center(views) if center is None else np.asarray(center, np.float64)
+    center = estimate_object_center(views) if center is None else np.asarray(center, np.float64)
     digest = _inputs_digest(views, center, cfg)
     if digest in _MODEL_CACHE:
         return _MODEL_CACHE[digest]
@@ -367,7 +362,7 @@ def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = Non
         axis = fit_axis(carved, origin, voxel, center, cfg)
         occ = carved & _revolve(carved, origin, voxel, axis, cfg.revolve_min_fraction)
         n = mirror_normal(views, np.array([axis[0], axis[1], center[2]]), "mirror_view")  # colour fill
-    if np.any(n) and cfg.keep_observed and views.depth is not None:
+    if np.any(n) and cfg.use_depth and cfg.keep_observed and views.depth is not None:
         # what the depth saw is there, symmetric or not (a mug's handle on one side)
         occ |= carved & _observed(views, origin, voxel, R=carved.shape[0], dilate=cfg.keep_observed_dilate)
     if not occ.any():  # the object is far from symmetric about that plane: keep the raw carve
@@ -406,11 +401,12 @@ def render_hull(model: HullModel, cameras: Cameras, *, background=(1.0, 1.0, 1.0
 
 @register_generator("hull")
 def make_hull(cfg, *, task=None, device: str | None = None) -> Generator:
-    center = None if task is None else np.asarray(task.object_center, np.float64)
+    """The `hull` generator: RGB (and masks) of the inputs only; `task` (the true object) is ignored."""
+    del task  # the method's own estimate of the centre, from the inputs' masks, not the truth
 
     def generate(inputs: Views, queries: Cameras, key: jax.Array) -> Views:
         del key  # deterministic
-        model = hull_model(inputs, cfg.hull, center=center, device=device)
+        model = hull_model(inputs, cfg.hull, device=device)
         return render_hull(model, queries, background=cfg.background, device=device)
 
     return Generator("hull", generate)

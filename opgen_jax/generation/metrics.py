@@ -1,4 +1,9 @@
-"""View-quality metrics: PSNR and SSIM against GT views, overall and per azimuth bin around the demo."""
+"""View-quality metrics against GT views: PSNR, SSIM and silhouettes (area ratio, IoU), overall, per
+azimuth bin around the demo, and at the poses near the bottleneck where the policy decides.
+
+These are evaluation measurements: they read the true object after the method has produced its
+views, and nothing they compute is fed back into any method.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,13 @@ from skimage.metrics import structural_similarity
 
 from opgen_jax.generation.spiral import azimuth_deg
 
-__all__ = ["psnr", "ssim", "ssim_object", "azimuth_bins", "view_metrics", "chamfer"]
+__all__ = ["psnr", "ssim", "ssim_object", "azimuth_bins", "view_metrics", "chamfer", "silhouette",
+           "silhouette_summary", "near_bottleneck_poses", "NEAR_DISTANCES_M"]
+
+# Distances (m) back from the bottleneck along its approach axis of the near-bottleneck probes:
+# the last 3 cm of every anchored trajectory (its straight approach, atg.approach_m), where the
+# gripper label switches on (1 cm) and the policy judges how close it is.
+NEAR_DISTANCES_M = (0.0, 0.005, 0.01, 0.015, 0.02, 0.03)
 
 _MAX_PSNR = 100.0  # identical images: finite, so JSON stays numeric
 
@@ -89,7 +100,8 @@ def view_metrics(
       demo_azimuth_deg: azimuth of the demo's view direction (degrees).
       n_bins: number of azimuth bins.
       pred_masks, gt_masks: optional `(N, H, W)` object masks; with both, the result also has
-        `ssim_object`, `ssim_object_by_azimuth` and `ssim_object_opposite` (`ssim_object`).
+        `ssim_object`, `ssim_object_by_azimuth` and `ssim_object_opposite` (`ssim_object`), and
+        the silhouettes' `iou`, `area_ratio` and their `*_by_azimuth` (`silhouette`).
 
     Returns:
       dict with `psnr`, `ssim` (means over views), `psnr_by_azimuth`, `ssim_by_azimuth` (lists of
@@ -118,6 +130,12 @@ def view_metrics(
         "n_views": int(len(p)),
     }
     if pred_masks is not None and gt_masks is not None:
+        sil = silhouette(pred_masks, gt_masks)
+        for name in ("iou", "area_ratio"):
+            v = sil[name]
+            out[name] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+            out[f"{name}_by_azimuth"] = [
+                float(np.nanmean(v[bins == k])) if np.isfinite(v[bins == k]).any() else float("nan") for k in range(n_bins)]
         so = ssim_object(pred_images, gt_images, pred_masks, gt_masks)
         out["ssim_object"] = float(np.nanmean(so)) if np.isfinite(so).any() else float("nan")
         out["ssim_object_by_azimuth"] = [
@@ -148,3 +166,83 @@ def chamfer(mesh_a, mesh_b, n_points: int = 20000, seed: int = 0) -> float:
     a, _ = trimesh.sample.sample_surface(mesh_a, n_points, seed=seed)
     b, _ = trimesh.sample.sample_surface(mesh_b, n_points, seed=seed + 1)
     return float(0.5 * (cKDTree(b).query(a)[0].mean() + cKDTree(a).query(b)[0].mean()))
+
+
+def silhouette(pred_masks: np.ndarray, gt_masks: np.ndarray) -> dict:
+    """Per-view silhouette agreement of predicted and GT object masks `(N, H, W)`.
+
+    Returns:
+      dict of `(N,)` float arrays: `iou` (intersection over union), `area_ratio` (predicted
+      over GT object pixels: < 1 = the generated object looks smaller, i.e. farther, than the
+      true one), `pred_area`, `gt_area` (pixels). Views where the GT shows no object are NaN in
+      `area_ratio`; views where neither shows it are NaN in `iou`.
+    """
+    p = np.asarray(pred_masks, bool).reshape(len(pred_masks), -1)
+    g = np.asarray(gt_masks, bool).reshape(len(gt_masks), -1)
+    if p.shape != g.shape:
+        raise ValueError(f"pred_masks {np.shape(pred_masks)} and gt_masks {np.shape(gt_masks)} differ in shape")
+    inter, union = (p & g).sum(1).astype(np.float64), (p | g).sum(1).astype(np.float64)
+    pa, ga = p.sum(1).astype(np.float64), g.sum(1).astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return {"iou": np.where(union > 0, inter / union, np.nan), "area_ratio": np.where(ga > 0, pa / ga, np.nan),
+                "pred_area": pa, "gt_area": ga}
+
+
+def silhouette_summary(pred_masks: np.ndarray, gt_masks: np.ndarray, groups: np.ndarray | None = None,
+                       group_values=None, group_name: str = "group") -> dict:
+    """`silhouette` summarised: `area_ratio` (total predicted over total GT object pixels, so
+    close-up views with more pixels weigh more, as in the images), `area_ratio_median` (per view),
+    `iou` (mean), `n_views`; with `groups` `(N,)` int in `[0, len(group_values))`, the same
+    per group as lists, under `area_ratio_by_<group_name>` and `iou_by_<group_name>`."""
+    sil = silhouette(pred_masks, gt_masks)
+
+    def summary(sel):
+        ga = sil["gt_area"][sel].sum()
+        ratio = float(sil["pred_area"][sel].sum() / ga) if ga > 0 else float("nan")
+        iou, ar = sil["iou"][sel], sil["area_ratio"][sel]
+        return (ratio, float(np.nanmean(iou)) if np.isfinite(iou).any() else float("nan"),
+                float(np.nanmedian(ar)) if np.isfinite(ar).any() else float("nan"))
+
+    every = np.ones(len(sil["iou"]), bool)
+    ratio, iou, med = summary(every)
+    out = {"area_ratio": ratio, "area_ratio_median": med, "iou": iou, "n_views": int(every.sum())}
+    if groups is not None:
+        groups = np.asarray(groups)
+        per = [summary(groups == k) if np.any(groups == k) else (float("nan"),) * 3 for k in range(len(group_values))]
+        out[group_name] = [float(v) for v in group_values]
+        out[f"area_ratio_by_{group_name}"] = [r for r, _, _ in per]
+        out[f"iou_by_{group_name}"] = [i for _, i, _ in per]
+    return out
+
+
+def near_bottleneck_poses(bottleneck: np.ndarray, distances_m=NEAR_DISTANCES_M, lateral_m: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
+    """EEF poses where the policy decides: the bottleneck moved back along its approach axis.
+
+    Every anchored trajectory ends with a straight approach along the bottleneck's approach axis
+    (EEF +z) at the bottleneck's orientation; these probes sample it at `distances_m`, each at the
+    axis and `lateral_m` off it in the four directions of the EEF x/y plane (the spread of a
+    trajectory's end, and of the oversampled poses within 1 cm).
+
+    Args:
+      bottleneck: `(7,)` wxyz_xyz `T_world_eef` at the bottleneck.
+      distances_m: distances back from the bottleneck (m).
+      lateral_m: sideways offset (m) of the four off-axis probes; 0 keeps only the axis.
+
+    Returns:
+      poses `(P, 7)` float64 wxyz_xyz `T_world_eef`, and `(P,)` int index into `distances_m`.
+    """
+    from scipy.spatial.transform import Rotation
+
+    b = np.asarray(bottleneck, np.float64)
+    R = Rotation.from_quat(b[:4], scalar_first=True).as_matrix()
+    offsets = [np.zeros(3)]
+    if lateral_m > 0:
+        offsets += [s * lateral_m * R[:, k] for k in (0, 1) for s in (1.0, -1.0)]
+    poses, which = [], []
+    for i, d in enumerate(distances_m):
+        for o in offsets:
+            p = b.copy()
+            p[4:7] = b[4:7] - float(d) * R[:, 2] + o
+            poses.append(p)
+            which.append(i)
+    return np.stack(poses), np.asarray(which, np.int64)

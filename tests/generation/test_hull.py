@@ -34,7 +34,8 @@ def test_carve_contains_the_true_surface_and_is_watertight(box_inputs):
     box, views = box_inputs
     pts, _ = trimesh.sample.sample_surface(box, 4000, seed=0)
     for sym in ("none", "mirror_view"):
-        m = hull_model(views, HullConfig(resolution=48, symmetry=sym, mask_margin_px=0.0), center=CENTER, device="cpu")
+        m = hull_model(views, HullConfig(resolution=48, symmetry=sym, mask_margin_px=0.0, use_depth=True), center=CENTER,
+                       device="cpu")
         assert m.contains(pts, raw=True).mean() >= 0.95
         assert m.contains(pts).mean() >= 0.95, sym  # the box is symmetric about the mirror plane
         assert m.mesh.is_watertight
@@ -55,9 +56,10 @@ def test_symmetry_trims_the_unseen_back(box_inputs):
     np.testing.assert_allclose(mirror_normal(views, CENTER, "mirror_side"), [-1.0, 0.0, 0.0], atol=0.02)
 
 
-def test_center_estimate_from_optical_axes(box_inputs):
+def test_center_estimate_from_the_masks(box_inputs):
     _, views = box_inputs
-    np.testing.assert_allclose(estimate_center(views), CENTER, atol=1e-3)
+    # seen from above, the box's top face lifts its silhouettes' centroids: a few mm, not a cm
+    np.testing.assert_allclose(estimate_center(views), CENTER, atol=7e-3)
 
 
 def test_renders_match_the_input_views(box_inputs):

@@ -40,7 +40,7 @@ def test_fitted_axis_is_the_cylinders(cylinder_inputs):
 def test_revolve_contains_the_surface_and_beats_the_mirror(cylinder_inputs):
     cyl, views = cylinder_inputs
     pts, _ = trimesh.sample.sample_surface(cyl, 4000, seed=0)
-    rev = hull_model(views, HullConfig(resolution=48, mask_margin_px=0.0), center=CENTER, device="cpu")
+    rev = hull_model(views, HullConfig(resolution=48, mask_margin_px=0.0, use_depth=True), center=CENTER, device="cpu")
     assert rev.mesh.is_watertight and rev.axis is not None
     assert rev.contains(pts).mean() >= 0.95
     cd_rev = chamfer(rev.mesh, cyl)
