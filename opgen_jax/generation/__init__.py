@@ -9,14 +9,8 @@ from opgen_jax.generation.config import (
     ScanConfig,
 )
 from opgen_jax.generation.metrics import chamfer, psnr, ssim, view_metrics
-from opgen_jax.generation.protocol import (
-    Generator,
-    composite,
-    generator_names,
-    get_generator,
-    nearest_views,
-    register_generator,
-)
+from opgen_jax.generation.protocol import Generator, composite, nearest_views
+from opgen_jax.generation.registry import generator_names, get_generator, register_generator
 from opgen_jax.generation.select import input_views, select_input_frames
 from opgen_jax.generation.spiral import azimuth_deg, mean_azimuth_deg, ring_scan, spiral_queries
 from opgen_jax.generation.stage import load_views, run_generation, save_views

@@ -32,7 +32,8 @@ import numpy as np
 
 from opgen_jax.errors import ConfigError, GeneratorError
 from opgen_jax.generation.config import ExternalConfig
-from opgen_jax.generation.protocol import Generator, cam_to_world, register_generator
+from opgen_jax.generation.protocol import Generator, cam_to_world
+from opgen_jax.generation.registry import register_generator
 from opgen_jax.geometry import Cameras, Views
 
 __all__ = ["write_inputs", "read_outputs", "run_external", "make_external"]

@@ -41,7 +41,8 @@ from scipy.spatial import cKDTree
 
 from opgen_jax.errors import GeneratorError
 from opgen_jax.generation.config import HullConfig
-from opgen_jax.generation.protocol import Generator, project, register_generator
+from opgen_jax.generation.protocol import Generator, project
+from opgen_jax.generation.registry import register_generator
 from opgen_jax.geometry import Cameras, Views
 
 __all__ = ["HullModel", "carve", "mirror_normal", "estimate_center", "fit_axis", "hull_model", "render_hull", "make_hull"]

@@ -11,7 +11,8 @@ import numpy as np
 
 from opgen_jax.errors import ConfigError
 from opgen_jax.generation.config import OracleConfig
-from opgen_jax.generation.protocol import Generator, register_generator
+from opgen_jax.generation.protocol import Generator
+from opgen_jax.generation.registry import register_generator
 from opgen_jax.geometry import Cameras, Views, as_se3, perturb_rotation
 
 __all__ = ["gt_renderer", "degrade", "oracle_generate"]

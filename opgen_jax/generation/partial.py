@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import jax
 
-from opgen_jax.generation.protocol import Generator, register_generator
+from opgen_jax.generation.protocol import Generator
+from opgen_jax.generation.registry import register_generator
 from opgen_jax.geometry import Cameras, Views
 
 __all__ = ["make_partial"]

@@ -8,7 +8,8 @@ from scipy.spatial import cKDTree
 
 from opgen_jax.errors import GeneratorError
 from opgen_jax.generation.config import PcdConfig
-from opgen_jax.generation.protocol import Generator, cam_to_world, project, register_generator
+from opgen_jax.generation.protocol import Generator, cam_to_world, project
+from opgen_jax.generation.registry import register_generator
 from opgen_jax.geometry import Cameras, Views
 
 __all__ = ["back_project", "remove_outliers", "splat", "make_pcd"]

@@ -1,4 +1,7 @@
-"""The generator protocol and registry: `generate(inputs: Views, queries: Cameras, key) -> Views`."""
+"""The generator protocol and its helpers: `generate(inputs: Views, queries: Cameras, key) -> Views`.
+
+The registry of named generators is `opgen_jax.generation.registry`.
+"""
 
 from __future__ import annotations
 
@@ -9,14 +12,10 @@ import jax
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from opgen_jax.errors import ConfigError
 from opgen_jax.geometry import Cameras, Intrinsics, Views
 
 __all__ = [
     "Generator",
-    "register_generator",
-    "get_generator",
-    "generator_names",
     "cam_to_world",
     "project",
     "composite",
@@ -39,50 +38,6 @@ class Generator(NamedTuple):
     name: str
     generate: Callable[[Views, Cameras, jax.Array], Views]
     any_pose: bool = True
-
-
-Factory = Callable[..., Generator]
-_REGISTRY: dict[str, Factory] = {}
-
-
-def register_generator(name: str) -> Callable[[Factory], Factory]:
-    """Decorator: registers `factory(cfg: GenerationConfig, *, task, device) -> Generator` as `name`."""
-
-    def deco(factory: Factory) -> Factory:
-        _REGISTRY[name] = factory
-        return factory
-
-    return deco
-
-
-def _load_backends() -> None:
-    # Imported here, not at module import, so the registry module has no heavy imports and the
-    # backends can import it without a cycle.
-    from opgen_jax.generation import external, hull, oracle, partial, pcd, scan  # noqa: F401
-
-
-def generator_names() -> tuple[str, ...]:
-    """The registered generator names, sorted."""
-    _load_backends()
-    return tuple(sorted(_REGISTRY))
-
-
-def get_generator(name: str, cfg, *, task=None, device: str | None = None) -> Generator:
-    """The generator `name` built from its config.
-
-    Args:
-      name: one of `generator_names()`.
-      cfg: the `GenerationConfig` (each backend reads its own sub-config).
-      task: the `Task`; required by the generators that see the true object (oracle, scan).
-      device: warp device of the renderers ("cpu", "cuda:0"), default the best available.
-
-    Raises:
-      ConfigError: unknown name (the message lists the valid ones), or a missing requirement.
-    """
-    _load_backends()
-    if name not in _REGISTRY:
-        raise ConfigError(f"unknown generator {name!r}; valid generators: {', '.join(sorted(_REGISTRY))}")
-    return _REGISTRY[name](cfg, task=task, device=device)
 
 
 def cam_to_world(poses: np.ndarray) -> np.ndarray:

@@ -12,7 +12,8 @@ import numpy as np
 
 from opgen_jax.errors import ConfigError
 from opgen_jax.generation.oracle import gt_renderer
-from opgen_jax.generation.protocol import Generator, register_generator
+from opgen_jax.generation.protocol import Generator
+from opgen_jax.generation.registry import register_generator
 from opgen_jax.generation.spiral import ring_scan
 from opgen_jax.geometry import Cameras, Views
 

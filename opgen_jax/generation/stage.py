@@ -14,7 +14,8 @@ from opgen_jax.errors import ConfigError
 from opgen_jax.generation.config import GenerationConfig
 from opgen_jax.generation.metrics import chamfer, view_metrics
 from opgen_jax.generation.oracle import gt_renderer
-from opgen_jax.generation.protocol import Generator, composite, get_generator, nearest_views
+from opgen_jax.generation.protocol import Generator, composite, nearest_views
+from opgen_jax.generation.registry import get_generator
 from opgen_jax.generation.select import input_views, select_input_frames
 from opgen_jax.generation.spiral import mean_azimuth_deg, ring_scan, spiral_queries
 from opgen_jax.geometry import Cameras, Views

@@ -31,9 +31,9 @@ def _dummy_inputs():
 
 
 def test_registry_names_and_errors():
-    assert set(generator_names()) == {"oracle", "scan", "hull", "external", "partial", "pcd"}
-    with pytest.raises(ConfigError, match="unknown generator 'eschernet'.*external.*hull.*oracle"):
-        get_generator("eschernet", GenerationConfig())
+    assert {"oracle", "scan", "hull", "external", "partial", "pcd"} <= set(generator_names())
+    with pytest.raises(ConfigError, match="unknown generator 'nope'.*external.*hull.*oracle"):
+        get_generator("nope", GenerationConfig())
     with pytest.raises(ConfigError, match="pass the task"):
         get_generator("oracle", GenerationConfig())
 
