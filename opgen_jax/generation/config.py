@@ -16,6 +16,7 @@ __all__ = [
     "ScanConfig",
     "HullConfig",
     "ExternalConfig",
+    "EscherNetConfig",
     "PcdConfig",
     "GenerationConfig",
     "METRICS_RENDERERS",
@@ -24,6 +25,7 @@ __all__ = [
 
 METRICS_RENDERERS = ("auto", "nerf", "direct", "none")
 SYMMETRIES = ("revolve", "mirror_view", "mirror_side", "none")
+ESCHERNET_DATA_TYPES = ("auto", "GSO3D", "GSO100")
 
 
 @dataclasses.dataclass
@@ -148,6 +150,66 @@ class ExternalConfig:
 
 
 @dataclasses.dataclass
+class EscherNetConfig:
+    """EscherNet (Kong et al. 2024) run from its own checkout (`opgen_jax.generation.eschernet`).
+
+    Attributes:
+      repo: the EscherNet checkout (github.com/kxhit/EscherNet: `eval_eschernet.py`, `6DoF/`).
+        Empty = not configured.
+      checkpoint: its `--pretrained_model_name_or_path`: a Hugging Face id or a local folder.
+      python: the interpreter of EscherNet's (PyTorch) environment; empty = this interpreter.
+      device: "cuda:N" (or "N") runs it on GPU N (CUDA_VISIBLE_DEVICES), "cpu" hides the GPUs,
+        empty inherits the environment.
+      resolution: its `--resolution` (pixels; the training renders are 256).
+      focal_px: its focal length at 256 px (`6DoF/dataset.py`: 560 at 512 px); scales with
+        `resolution`.
+      radius_range: its training camera radii (eval_eschernet.py: "Objaverse training radius
+        [1.5, 2.2]"); the poses are scaled so the cameras' distances fill it, log-centred.
+      fov_margin: the object's angular radius may fill at most this fraction of the half field of
+        view: queries move out until it does; inputs that exceed it are not given to EscherNet.
+      data_type: its `--data_type`: "GSO3D" (36 targets per object), "GSO100" (100) or "auto"
+        (the one generating the fewest padded views for the number of queries).
+      guidance_scale: its `--guidance_scale`.
+      output_size: returned views are resized to this many pixels (the intrinsics scale with them);
+        None keeps `resolution`.
+      background_threshold: pixels with all channels at or above this are its white background.
+      timeout_s: seconds before the run is killed.
+      extra_args: further arguments for eval_eschernet.py.
+    """
+
+    repo: str = ""
+    checkpoint: str = "kxic/eschernet-6dof"
+    python: str = ""
+    device: str = ""
+    resolution: int = 256
+    focal_px: float = 280.0
+    radius_range: tuple[float, float] = (1.5, 2.2)
+    fov_margin: float = 0.9
+    data_type: str = "auto"
+    guidance_scale: float = 3.0
+    output_size: int | None = None
+    background_threshold: int = 250
+    timeout_s: float = 7200.0
+    extra_args: list[str] = dataclasses.field(default_factory=list)
+
+    def validate(self) -> None:
+        """Raises ConfigError naming the first out-of-range option."""
+        if self.resolution < 8 or self.resolution % 8:
+            raise ConfigError(f"generator.eschernet.resolution must be a positive multiple of 8, got {self.resolution}")
+        if not self.focal_px > 0:
+            raise ConfigError(f"generator.eschernet.focal_px must be positive, got {self.focal_px}")
+        lo, hi = self.radius_range
+        if not 0 < lo <= hi:
+            raise ConfigError(f"generator.eschernet.radius_range must satisfy 0 < lo <= hi, got {list(self.radius_range)}")
+        if not 0 < self.fov_margin <= 1:
+            raise ConfigError(f"generator.eschernet.fov_margin must be in (0, 1], got {self.fov_margin}")
+        if self.data_type not in ESCHERNET_DATA_TYPES:
+            raise ConfigError(f"generator.eschernet.data_type={self.data_type!r}; valid: {', '.join(ESCHERNET_DATA_TYPES)}")
+        if self.output_size is not None and self.output_size < 1:
+            raise ConfigError(f"generator.eschernet.output_size must be >= 1 or null, got {self.output_size}")
+
+
+@dataclasses.dataclass
 class PcdConfig:
     """RGB-D point cloud from the input frames, splatted into the queries (OP-PCD).
 
@@ -167,7 +229,8 @@ class GenerationConfig:
     """The generation stage: inputs, queries, generator, and how its quality is measured.
 
     Attributes:
-      generator: one of oracle, scan, hull, external, partial, pcd.
+      generator: a registered generator name (`generation.registry.generator_names()`): oracle,
+        scan, hull, external, eschernet, zero123pp, partial, pcd.
       n_inputs: demo frames given to the generator (paper: 5), spread over the motion phase.
       n_queries: spiral query poses (paper: 100).
       spiral_turns: turns of the Archimedean spiral.
@@ -184,7 +247,7 @@ class GenerationConfig:
       metric_per_ring: cameras per ring of the GT evaluation scan.
       n_azimuth_bins: azimuth bins of the metrics, bin 0 centred on the demo's view direction.
       background: RGB in [0, 1] composited behind the object for metrics and figures.
-      oracle, hull, external, pcd: per-generator options.
+      oracle, hull, external, eschernet, pcd: per-generator options.
     """
 
     generator: str = "hull"
@@ -203,6 +266,7 @@ class GenerationConfig:
     oracle: OracleConfig = dataclasses.field(default_factory=OracleConfig)
     hull: HullConfig = dataclasses.field(default_factory=HullConfig)
     external: ExternalConfig = dataclasses.field(default_factory=ExternalConfig)
+    eschernet: EscherNetConfig = dataclasses.field(default_factory=EscherNetConfig)
     pcd: PcdConfig = dataclasses.field(default_factory=PcdConfig)
 
     def validate(self) -> None:

@@ -24,6 +24,7 @@ BUILTIN_BACKENDS: tuple[str, ...] = (
     "opgen_jax.generation.external",
     "opgen_jax.generation.partial",
     "opgen_jax.generation.pcd",
+    "opgen_jax.generation.eschernet",
 )
 
 Factory = Callable[..., "Generator"]
