@@ -32,7 +32,8 @@ import numpy as np
 
 from opgen_jax.errors import ConfigError, GeneratorError
 from opgen_jax.generation.config import ExternalConfig
-from opgen_jax.generation.protocol import Generator, register_generator
+from opgen_jax.generation.protocol import Generator
+from opgen_jax.generation.registry import register_generator
 from opgen_jax.geometry import Cameras, Views
 from opgen_jax.geometry.host import pose_to_matrix
 

@@ -8,7 +8,8 @@ from scipy.spatial import cKDTree
 
 from opgen_jax.errors import GeneratorError
 from opgen_jax.generation.config import PcdConfig
-from opgen_jax.generation.protocol import Generator, project, register_generator
+from opgen_jax.generation.protocol import Generator, project
+from opgen_jax.generation.registry import register_generator
 from opgen_jax.geometry import Cameras, Views
 from opgen_jax.geometry.host import pose_to_matrix
 
