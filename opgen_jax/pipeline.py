@@ -401,7 +401,8 @@ class Pipeline:
                        device=self.device, sign=self.cfg.sdf.sign)
         handle = WarpMesh(ptask.mesh, device=self.device, sign=self.cfg.sdf.sign)
         acfg = dataclasses.replace(self.cfg.atg, num_points=self.cfg.augment.num_points)
-        trajs, stats = generate_trajectories(_key(self.cfg, "atg"), ptask, sdf, handle, acfg, demo.T_eef_cam)
+        trajs, stats = generate_trajectories(_key(self.cfg, "atg"), ptask, sdf, handle, acfg, demo.T_eef_cam,
+                                             intrinsics=demo.intrinsics)
         stats = dict(stats)
         # the planner saw the generated mesh; what counts is the true object (issue 4)
         stats["collision_fraction_planning_mesh"] = stats.pop("collision_fraction")

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from opgen_jax.io import atomic_path
+from opgen_jax.report.atg_stats import atg_stats_section
 from opgen_jax.report.tables import (
     METHOD_ORDER,
     SETS,
@@ -77,6 +78,7 @@ def write_run_report(run_dir: str | os.PathLike) -> Path:
         s = json.loads(st.read_text())
         rows = [(k, f"{v:.4g}" if isinstance(v, float) else v) for k, v in s.items() if not isinstance(v, (list, dict))]
         lines += ["## Anchored trajectory generation", "", markdown_table(("statistic", "value"), rows, align="ll"), ""]
+        lines += atg_stats_section(root)
     for title, pic in (("Demonstration", "demo/contact_sheet.png"), ("Trajectories", "atg/trajectories.png"),
                        ("Augmented samples", "dataset/contact_sheet.png"), ("Rendering grid", "generation/grid.png")):
         if (root / pic).exists():
