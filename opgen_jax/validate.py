@@ -312,7 +312,7 @@ def validate_config(cfg) -> None:
     """
     from opgen_jax.atg import VARIANTS
     from opgen_jax.evaluate.config import PHYSICS_BACKENDS, SIMULATORS
-    from opgen_jax.generation.protocol import generator_names
+    from opgen_jax.generation.registry import generator_names
     from opgen_jax.pipeline import AUGMENT_RENDERERS, METHODS
     from opgen_jax.world.tasks import TASK_NAMES
 
