@@ -90,7 +90,8 @@ def _memory(device) -> dict:
 
 
 def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_size: int = 64, steps: int = 100,
-                cfg: PolicyConfig | None = None, repeats: int = 3, num_points: int = 2048, device=None) -> dict:
+                cfg: PolicyConfig | None = None, repeats: int = 3, num_points: int = 2048, device=None,
+                analyse_memory: bool = False, on_row=None) -> dict:
     """Times grouped training (`opgen_jax.policy.group`): M models, each on its own copy of a
     synthetic dataset, trained by one vmapped step on one device.
 
@@ -104,6 +105,10 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
       repeats: timed calls; the median is reported.
       num_points: samples of each model's dataset.
       device: the device (default the first local one).
+      analyse_memory: also ask XLA for the compiled program's size (`program_bytes`); this
+        compiles every program a second time (`lower().compile()` does not fill jit's cache), which
+        doubled the benchmark's wall time on an H100 (2026-12-15).
+      on_row: called with each row as soon as it is measured (a long run shows progress).
 
     Returns:
       {"device", "config", "num_params", "rows": [{"dtype", "M", "model_steps_per_s",
@@ -130,7 +135,7 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
             state = gt.put(jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *states))
             del states
             program_bytes = None
-            if gt._fuse:
+            if gt._fuse and analyse_memory:
                 try:
                     mem = gt._run.lower(state, data, steps).compile().memory_analysis()
                     program_bytes = int(mem.argument_size_in_bytes + mem.output_size_in_bytes
@@ -152,6 +157,8 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
                                 "speedup_vs_M1": m * sps / base, "step_ms": 1000 * t / steps,
                                 "program_bytes": program_bytes, "memory": _memory(device),
                                 "finite": bool(np.isfinite(np.asarray(losses)).all())})
+            if on_row is not None:
+                on_row(out["rows"][-1])
             del state, data, gt
     return out
 
@@ -186,7 +193,8 @@ def main():
     if args.group:
         res = bench_group(tuple(args.group_sizes), tuple(args.dtypes), batch_size=args.batch_sizes[0],
                           steps=args.steps, cfg=PolicyConfig(**kw), repeats=args.repeats,
-                          num_points=256 if args.small else 2048)
+                          num_points=256 if args.small else 2048,
+                          on_row=lambda r: print(json.dumps(r), flush=True))
         print(group_table(res))
         if args.out:
             Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
