@@ -269,7 +269,7 @@ def multirun(command: str, overrides: list[str]) -> int:
     jobs = expand_sweep(overrides)
     _validate_launcher(overrides)
     for job in jobs:  # fail before any work is done
-        validate_config(compose_config(job))
+        validate_config(compose_config(job), command)
     print(f"sweep: {len(jobs)} job(s) of `opgen {command}`")
     import hydra
     from hydra.core.hydra_config import HydraConfig
@@ -333,7 +333,7 @@ def main(argv: list[str] | None = None) -> int:
             cfg = compose_config([a for a in overrides if "=" in a])
             return _cmd_table(cfg, paths)
         cfg = compose_config(overrides)
-        validate_config(cfg)  # opgen_jax/validate.py: every option, before the run folder is touched
+        validate_config(cfg, command)  # opgen_jax/validate.py: every option, before the run folder is touched
         if command != "train":
             from opgen_jax.distributed import launch_spec
 

@@ -234,11 +234,11 @@ def _non_finite(obj, prefix: str = ""):
     return None
 
 
-def _choice(key: str, value, valid: Sequence[str]) -> None:
+def _choice(key: str, value, valid: Sequence[str], *, wording: str = "{key}={value!r} is unknown") -> None:
     if value not in valid:
         close = difflib.get_close_matches(str(value), list(valid), n=1)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
-        raise ConfigError(f"{key}={value!r} is unknown{hint}; valid: {', '.join(valid)}")
+        raise ConfigError(wording.format(key=key, value=value) + f"{hint}; valid: {', '.join(valid)}")
 
 
 _DEVICE = re.compile(r"cuda(?::(\d+))?")
@@ -299,13 +299,22 @@ def check_run_dir(value: str | None) -> None:
                           "give a run_dir= on a writable disk")
 
 
-def validate_config(cfg) -> None:
+# the commands whose stages reach the policy (it sees the demo's camera images)
+_POLICY_COMMANDS = ("train", "eval", "run")
+
+
+def validate_config(cfg, command: str | None = None) -> None:
     """Checks every option of a composed `OpgenConfig`; the first problem raises ConfigError.
 
     Names (method, task, atg variant, generator, renderers, simulator, physics backend), value
     ranges (`RULES`, plus each module config's own `validate`), finite floats, the device (one
     that exists here), and the files named by `dataset=`, `demo=` and `task.mesh=` (a user demo
     is validated with `load_demo`; a custom mesh is loaded and checked).
+
+    Args:
+      cfg: the composed config.
+      command: the `opgen` command it is for (None: all stages); the demo's image size must
+        equal `policy.image_size` only where the policy is trained or run.
 
     Raises:
       ConfigError, DemoError, AssetError: naming the key, the value and what is valid.
@@ -323,7 +332,8 @@ def validate_config(cfg) -> None:
     _choice("task", cfg.task.name, [*TASK_NAMES, "custom"])
     _choice("atg.variant", cfg.atg.variant, list(VARIANTS))
     _choice("generator.generator", cfg.generator.generator, list(generator_names()))
-    _choice("augment.renderer", cfg.augment.renderer, list(AUGMENT_RENDERERS))
+    _choice("augment.renderer", cfg.augment.renderer, list(AUGMENT_RENDERERS),
+            wording="unknown {key} {value!r}")  # the pipeline's own wording, kept
     _choice("eval.simulator", cfg.eval.simulator, list(SIMULATORS))
     _choice("eval.physics.backend", cfg.eval.physics.backend, list(PHYSICS_BACKENDS))
     _choice("sdf.sign", cfg.sdf.sign, ["winding", "normal"])
@@ -345,17 +355,18 @@ def validate_config(cfg) -> None:
     check_device(cfg.eval.device, "eval.device", allow_none=True)
     _check_path("dataset", cfg.dataset, what="a dataset .zarr folder or .npz file")
     demo_file = getattr(cfg, "demo_file", None)
+    policy_stage = command is None or command in _POLICY_COMMANDS
     if demo_file:
         _check_path("demo", demo_file, what="a demonstration .zarr folder or .npz file")
         from opgen_jax.demo import load_demo
 
         size = load_demo(demo_file).images.shape[1:3]  # DemoError naming the field
-        if tuple(size) != (cfg.policy.image_size,) * 2 and not cfg.dataset:
+        if tuple(size) != (cfg.policy.image_size,) * 2 and not cfg.dataset and policy_stage:
             raise ConfigError(f"demo={demo_file} has {size[1]}x{size[0]} images but policy.image_size="
                               f"{cfg.policy.image_size}: the policy sees the demo's camera; set "
                               f"policy.image_size={size[0]} (and policy.crop_size below it), or record square "
                               f"images of {cfg.policy.image_size} px")
-    elif cfg.demo.image_size != cfg.policy.image_size and not cfg.dataset:
+    elif cfg.demo.image_size != cfg.policy.image_size and not cfg.dataset and policy_stage:
         raise ConfigError(f"demo.image_size={cfg.demo.image_size} but policy.image_size={cfg.policy.image_size}: "
                           "the policy sees the demo's camera, set both to the same size")
     from opgen_jax.demo.user import check_user_demo

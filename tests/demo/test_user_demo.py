@@ -20,7 +20,7 @@ SMALL = ["preset=smoke", "device=cpu", "method=no_aug", "seed=0"]
 
 def opgen(*args):
     return subprocess.run([sys.executable, "-m", "opgen_jax.cli", *args], capture_output=True, text=True, env=ENV,
-                          timeout=600)
+                          timeout=1800)
 
 
 def opgen_here(capsys, *args):

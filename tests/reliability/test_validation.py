@@ -22,7 +22,7 @@ BAD_OPTIONS = [
     ("atg.variant=foo", "atg.variant='foo'"),
     ("augment.num_points=-10", "augment.num_points=-10"),
     ("augment.oversample_fraction=1.5", "augment.oversample_fraction=1.5"),
-    ("augment.renderer=nope", "augment.renderer='nope'"),
+    ("augment.renderer=nope", "augment.renderer 'nope'"),
     ("generator.generator=nope", "generator.generator='nope'"),
     ("generator=nope", "generator.generator='nope'"),
     ("method=nope", "method/nope"),
