@@ -71,7 +71,8 @@ def rewrite_overrides(overrides: Sequence[str], config_dir: str | os.PathLike) -
     out = rewrite_demo_overrides(overrides)
     if "generator" in _groups(config_dir):
         return out
-    return [f"generator.generator={o.split('=', 1)[1]}" if o.split("=", 1)[0] == "generator" and "=" in o else o
+    return [f"generator.generator={o.split('=', 1)[1]}"
+            if o.split("=", 1)[0] == "generator" and "=" in o and not o.split("=", 1)[1].startswith("{") else o
             for o in out]
 
 
