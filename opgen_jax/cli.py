@@ -15,6 +15,7 @@ from opgen_jax.cli_help import HELP, table_folder, wants_help
 from opgen_jax.errors import ConfigError
 from opgen_jax.runlock import acquire_run_lock, release_run_lock
 from opgen_jax.validate import prepare_overrides, rewrite_overrides, validate_config
+from opgen_jax.warp_init import init_warp
 
 __all__ = ["main", "compose_config", "COMMANDS"]
 
@@ -326,6 +327,8 @@ def main(argv: list[str] | None = None) -> int:
             if command in ("bench", "table"):
                 raise ConfigError(f"opgen {command} takes no sweep (-m)")
             return multirun(command, [o for o in overrides if o not in ("-m", "--multirun")])
+        if command in ("bench", "table"):
+            init_warp()  # opgen_jax/warp_init.py: no banner (the pipeline commands init it in warp_device)
         if command == "bench":
             return _cmd_bench(None, overrides)
         if command == "table":
