@@ -81,10 +81,12 @@ launch() {  # cmd name dir: runs in the background with what is left of LIMIT, l
     echo "[table2] $name exit ${PIPESTATUS[0]}" >> "$OUTD/run-$name.log" ) &
 }
 throttle() { while [ "$(jobs -rp | wc -l)" -ge "$PAR" ]; do wait -n; done; }
-seed_copy() {  # src dst: a copy of a run folder without its evaluation and report
-  [ -d "$2" ] && return
-  [ -n "${DRY:-}" ] && { echo "cp -a $1 $2"; return; }
-  cp -a "$1" "$2" && rm -rf "$2/eval" "$2/report" "$2/.stages/eval.json" "$2/.stages/report.json"
+seed_copy() {  # src dst [stage...]: a copy of a run folder without its evaluation, report and the stages named
+  local src=$1 dst=$2 st; shift 2
+  [ -d "$dst" ] && return
+  [ -n "${DRY:-}" ] && { echo "cp -a $src $dst"; return; }
+  cp -a "$src" "$dst" || return
+  for st in eval report "$@"; do rm -rf "${dst:?}/$st" "$dst/.stages/$st.json" "$dst/.stages/$st.started.json"; done
 }
 
 # 1. demo, generation, ATG and dataset of the first variant, all tasks at once
@@ -99,7 +101,8 @@ wait
 #    the first variant's run starts writing its folder again)
 for t in $TASKS; do
   for v in "${VS[@]:1}"; do
-    [ -d "$RUNS/$S0/$t-$V0/generation" ] || [ -n "${DRY:-}" ] && seed_copy "$RUNS/$S0/$t-$V0" "$RUNS/$S0/$t-$v"
+    # the variant's own stages go (atg, dataset, policy): no stale statistics in a copy
+    [ -d "$RUNS/$S0/$t-$V0/generation" ] || [ -n "${DRY:-}" ] && seed_copy "$RUNS/$S0/$t-$V0" "$RUNS/$S0/$t-$v" atg dataset policy
   done
 done
 for t in $TASKS; do

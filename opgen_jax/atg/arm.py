@@ -51,6 +51,9 @@ PANDA_Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2
 PANDA_Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
 # Franka's "ready" configuration (franka_ros / libfranka examples).
 PANDA_Q_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+# Weight (m per rad) of the orientation rows in the path's IK, below 1 so that the planned position
+# wins where both cannot be met.
+ROT_WEIGHT = 0.2
 # wxyz_xyz: the Franka Hand's TCP in the flange frame.
 PANDA_T_FLANGE_TCP = np.array([np.cos(-np.pi / 8), 0.0, 0.0, np.sin(-np.pi / 8), 0.0, 0.0, 0.1034])
 
@@ -184,8 +187,8 @@ def joint_path(positions, u, start, goal, T_world_base, *, blend: float, iters: 
     Stands for a planner that optimises joint motion and collisions only: the first configuration
     reaches the start pose; each next one is `iters` minimum-norm IK steps from the previous one
     towards the next waypoint's position (orientation free), except over the last `blend` of the
-    path, where the goal orientation's weight ramps smoothly from 0 to 1 so that the arm arrives
-    in the goal pose.
+    path, where each waypoint also removes a share of the remaining orientation error so that it
+    decays smoothly (as 1 - smoothstep) to zero: the arm arrives in the goal pose.
 
     Args:
       positions: `(k, 3)` planned waypoints.
@@ -200,11 +203,19 @@ def joint_path(positions, u, start, goal, T_world_base, *, blend: float, iters: 
     R_goal = jaxlie.SE3(goal).rotation()
     x = jnp.clip((u - (1.0 - blend)) / max(blend, 1e-6), 0.0, 1.0)
     w = x * x * (3.0 - 2.0 * x)
+    # Fraction of the remaining orientation error to remove at each waypoint, so that it decays as
+    # (1 - w): ramping the IK's rotation weight instead acts like a step (with 4 redundant joints
+    # any weight above the damping corrects the whole error at once).
+    beta = jnp.where(w[1:] > 0, (w[1:] - w[:-1]) / jnp.maximum(1.0 - w[:-1], 1e-6), 0.0)
 
     def step(q, inp):
-        p, wi = inp
-        q = jax.lax.fori_loop(0, iters, lambda _, qq: ik_step(qq, p, R_goal, wi, T_world_base, damping), q)
+        p, b = inp
+        R = panda_fk(q, T_world_base).rotation()
+        R_t = R @ jaxlie.SO3.exp(b * (R.inverse() @ R_goal).log())
+        # rotation rows at 0.2 m/rad: where both cannot be met, the planned position wins
+        on = ROT_WEIGHT * (b > 0).astype(q.dtype)
+        q = jax.lax.fori_loop(0, iters, lambda _, qq: ik_step(qq, p, R_t, on, T_world_base, damping), q)
         return q, q
 
-    _, qs = jax.lax.scan(step, q0, (positions[1:], w[1:]))
+    _, qs = jax.lax.scan(step, q0, (positions[1:], beta))
     return jnp.concatenate([q0[None], qs], axis=0)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import yaml
 
+from opgen_jax.atg.variants import VARIANTS
 from opgen_jax.report.tables import markdown_table
 
 __all__ = ["ATG_STATS", "atg_stats_section", "variant_stats_table", "read_atg_stats"]
@@ -81,7 +82,8 @@ def atg_stats_section(root: str | Path) -> list[str]:
 
 
 def variant_stats_table(runs_dir: str | Path) -> str:
-    """One row per run below `runs_dir` with an `atg/stats.json`: task, variant and `ATG_STATS`."""
+    """One row per run below `runs_dir` with an `atg/stats.json`: task, variant and `ATG_STATS`,
+    sorted by task, then variant in Table II's order."""
     rows = []
     for p in sorted(Path(runs_dir).rglob("atg/stats.json")):
         run = p.parent.parent
@@ -89,6 +91,8 @@ def variant_stats_table(runs_dir: str | Path) -> str:
         if s is None:
             continue
         rows.append((run.name, _task_name(run), s.get("variant", "?"), *(_fmt(s.get(k), f) for k, _, f in ATG_STATS)))
+    order = {v: i for i, v in enumerate(VARIANTS)}
+    rows.sort(key=lambda r: (r[1], order.get(r[2], len(order)), r[2], r[0]))
     return markdown_table(("run", "task", "variant", *(label for _, label, _ in ATG_STATS)), rows,
                           align="lll" + "r" * len(ATG_STATS))
 
