@@ -17,6 +17,7 @@ __all__ = [
     "HullConfig",
     "ExternalConfig",
     "EscherNetConfig",
+    "Zero123ppConfig",
     "PcdConfig",
     "GenerationConfig",
     "METRICS_RENDERERS",
@@ -210,6 +211,58 @@ class EscherNetConfig:
 
 
 @dataclasses.dataclass
+class Zero123ppConfig:
+    """Zero123++ v1.2 (Shi et al. 2023) through its diffusers pipeline (`opgen_jax.generation.zero123pp`).
+
+    Attributes:
+      model: the base model (Hugging Face id or local folder).
+      custom_pipeline: its diffusers custom pipeline (id, or a folder with its `pipeline.py`).
+      python: the interpreter of its (PyTorch) environment; empty = this interpreter.
+      device: torch device of the pipeline ("cuda:0", "cpu").
+      steps: denoising steps (its README: 28 usually, 75-100 for fine detail).
+      guidance_scale: its pipeline's default 4.0.
+      n_runs: input frames it is run on (one image each, its six views around each); the frames
+        where the object is largest without touching the border go first.
+      input_fill: the object's bounding circle spans this fraction of the input square (its demo's
+        "Rescale" step centres the object at 0.75 of the square).
+      azimuths_deg, elevations_deg, fov_deg: its fixed output cameras (README, v1.2): azimuths
+        relative to the input view, absolute elevations, field of view.
+      tile: pixels of each of the 3 x 2 output tiles (its 640 x 960 grid, row by row).
+      background_tolerance: pixels within this of its grey background (127) in every channel are
+        background.
+      output_size: returned views are resized to this many pixels; None keeps `tile`.
+      timeout_s: seconds before a run is killed.
+    """
+
+    model: str = "sudo-ai/zero123plus-v1.2"
+    custom_pipeline: str = "sudo-ai/zero123plus-pipeline"
+    python: str = ""
+    device: str = "cuda:0"
+    steps: int = 28
+    guidance_scale: float = 4.0
+    n_runs: int = 1
+    input_fill: float = 0.75
+    azimuths_deg: tuple[float, ...] = (30.0, 90.0, 150.0, 210.0, 270.0, 330.0)
+    elevations_deg: tuple[float, ...] = (20.0, -10.0, 20.0, -10.0, 20.0, -10.0)
+    fov_deg: float = 30.0
+    tile: int = 320
+    background_tolerance: int = 6
+    output_size: int | None = None
+    timeout_s: float = 3600.0
+
+    def validate(self) -> None:
+        """Raises ConfigError naming the first out-of-range option."""
+        if len(self.azimuths_deg) != 6 or len(self.elevations_deg) != 6:
+            raise ConfigError("generator.zero123pp.azimuths_deg and elevations_deg must have 6 entries (its 3 x 2 grid)")
+        if not 0 < self.input_fill <= 1:
+            raise ConfigError(f"generator.zero123pp.input_fill must be in (0, 1], got {self.input_fill}")
+        if not 0 < self.fov_deg < 180:
+            raise ConfigError(f"generator.zero123pp.fov_deg must be in (0, 180), got {self.fov_deg}")
+        if self.n_runs < 1 or self.steps < 1 or self.tile < 8:
+            raise ConfigError("generator.zero123pp.n_runs and steps must be >= 1, tile >= 8")
+
+
+@dataclasses.dataclass
 class PcdConfig:
     """RGB-D point cloud from the input frames, splatted into the queries (OP-PCD).
 
@@ -247,7 +300,7 @@ class GenerationConfig:
       metric_per_ring: cameras per ring of the GT evaluation scan.
       n_azimuth_bins: azimuth bins of the metrics, bin 0 centred on the demo's view direction.
       background: RGB in [0, 1] composited behind the object for metrics and figures.
-      oracle, hull, external, eschernet, pcd: per-generator options.
+      oracle, hull, external, eschernet, zero123pp, pcd: per-generator options.
     """
 
     generator: str = "hull"
@@ -267,6 +320,7 @@ class GenerationConfig:
     hull: HullConfig = dataclasses.field(default_factory=HullConfig)
     external: ExternalConfig = dataclasses.field(default_factory=ExternalConfig)
     eschernet: EscherNetConfig = dataclasses.field(default_factory=EscherNetConfig)
+    zero123pp: Zero123ppConfig = dataclasses.field(default_factory=Zero123ppConfig)
     pcd: PcdConfig = dataclasses.field(default_factory=PcdConfig)
 
     def validate(self) -> None:

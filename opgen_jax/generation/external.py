@@ -12,10 +12,10 @@ Output folder (`{out_dir}`), read back:
   masks/000.png        optional masks (nonzero = object) when the images are RGB; without either,
                        pixels with every channel >= `background_threshold` are background (white)
 
-EscherNet: its `eval_eschernet.py` takes input views and target poses as 4x4 camera-to-world
-matrices; wrap it in a small script that reads this layout, converts OpenCV to its convention
-(Blender/OpenGL: flip the camera's y and z axes, i.e. `T @ diag(1, -1, -1, 1)`), runs it on
-white-background crops and writes RGBA or white-background PNGs here (see README).
+This protocol passes the demo's own conventions through unchanged (camera-to-world, metres, the
+demo's intrinsics). A model with conventions of its own needs them converted, exactly: for
+EscherNet use `generator=eschernet` (opgen_jax/generation/eschernet.py: world-to-camera poses,
+object-centred at its training radius, its fixed intrinsics), for Zero123++ `generator=zero123pp`.
 """
 
 from __future__ import annotations

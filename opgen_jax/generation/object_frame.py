@@ -67,7 +67,8 @@ def half_fov(intrinsics: Intrinsics) -> float:
 
 def angular_radius(views: Views, center: np.ndarray) -> np.ndarray:
     """`(N,)` radians: per view, the largest angle between the ray to `center` and a ray through the
-    object mask (pixel corners, so a one-pixel mask still has a size). 0 where the mask is empty."""
+    object mask: through the mask pixels' centres, plus half a pixel (where the object's edge lies on
+    average, so the estimate does not grow with the pixel size). 0 where the mask is empty."""
     intr = views.cameras.intrinsics
     c2w = cam_to_world(np.asarray(views.cameras.poses))
     masks = np.asarray(views.masks, bool)
@@ -76,14 +77,12 @@ def angular_radius(views: Views, center: np.ndarray) -> np.ndarray:
         v, u = np.nonzero(m)
         if not len(u):
             continue
-        # the four corners of every mask pixel, in continuous pixel coordinates
-        uu = (u[:, None] + np.array([0.0, 1.0, 0.0, 1.0])).ravel()
-        vv = (v[:, None] + np.array([0.0, 0.0, 1.0, 1.0])).ravel()
+        uu, vv = u + 0.5, v + 0.5  # pixel centres, continuous coordinates
         rays = np.stack([(uu - intr.cx) / intr.fx, (vv - intr.cy) / intr.fy, np.ones_like(uu)], 1)
         rays /= np.linalg.norm(rays, axis=1, keepdims=True)
         to_c = c2w[i, :3, :3].T @ (np.asarray(center, np.float64) - c2w[i, :3, 3])
         to_c /= np.linalg.norm(to_c)
-        out[i] = float(np.arccos(np.clip(rays @ to_c, -1.0, 1.0)).max())
+        out[i] = float(np.arccos(np.clip(rays @ to_c, -1.0, 1.0)).max()) + 0.5 / min(intr.fx, intr.fy)
     return out
 
 

@@ -25,6 +25,7 @@ BUILTIN_BACKENDS: tuple[str, ...] = (
     "opgen_jax.generation.partial",
     "opgen_jax.generation.pcd",
     "opgen_jax.generation.eschernet",
+    "opgen_jax.generation.zero123pp",
 )
 
 Factory = Callable[..., "Generator"]

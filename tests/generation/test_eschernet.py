@@ -87,6 +87,7 @@ def test_each_broken_convention_is_caught(setup, fault):
     assert iou < IOU_BROKEN and p < PSNR_OK
 
 
+@pytest.mark.slow  # two field fits: ~2 min on an idle 2-core CPU (measured 27.7 dB vs the oracle's 26.2 dB)
 def test_field_from_twin_views_reaches_the_oracle(setup, correct):
     from opgen_jax.generation.stage import fit_nerf, render_nerf
     from opgen_jax.nerf import NerfConfig

@@ -16,7 +16,7 @@ TWIN = Path(__file__).parent / "twins" / "eschernet"
 CONFIGS = Path(__file__).parents[2] / "configs" / "generator"
 
 
-@pytest.mark.parametrize("name", ["eschernet"])
+@pytest.mark.parametrize("name", ["eschernet", "zero123pp"])
 def test_generator_group_file_composes_under_generator(name):
     node = OmegaConf.merge(OmegaConf.structured(_mirror(GenerationConfig)), OmegaConf.load(CONFIGS / f"{name}.yaml"))
     cfg = to_library(OmegaConf.to_object(node))

@@ -19,15 +19,14 @@ to its training radius, never the object, so the object's size reaches the model
 the pixels). Cameras far outside the training radii [1.5, 2.2], where the real model's output is
 meaningless, make the twin refuse (exit status 3) rather than imitate garbage.
 
-"Weights" (`--pretrained_model_name_or_path`): a mesh file (or a folder with one) is the object;
-`task:<name>[:<seed>]` is an opgen_jax task's object; anything else (such as EscherNet's default
-`kxic/eschernet-6dof`) means `$OPGEN_TWIN_TASK`, default `task:mug:0`.
+"Weights" (`--pretrained_model_name_or_path`): the object, see `tests/generation/twins/true_object.py`
+(a mesh file, `task:<name>[:<seed>]`, or for anything else such as EscherNet's default
+`kxic/eschernet-6dof`, `$OPGEN_TWIN_TASK`, default `task:mug:0`).
 """
 
 import argparse
 import os
 import sys
-from pathlib import Path
 
 import cv2
 import matplotlib.pyplot as plt
@@ -64,29 +63,6 @@ def parse_args(input_args=None):
     if args.resolution % 8 != 0:
         raise ValueError("`--resolution` must be divisible by 8 for consistently sized encoded images.")
     return args
-
-
-def load_object(spec: str):
-    """The true object's mesh, its bounding box centred at the origin."""
-    import trimesh
-
-    p = Path(spec)
-    if p.is_dir():
-        found = [f for ext in ("obj", "ply", "glb", "stl") for f in sorted(p.glob(f"*.{ext}"))]
-        if not found:
-            raise SystemExit(f"twin: no mesh in {p}")
-        p = found[0]
-    if p.is_file():
-        mesh = trimesh.load(str(p), force="mesh", process=False)
-    else:
-        if not spec.startswith("task:"):
-            spec = os.environ.get("OPGEN_TWIN_TASK", "task:mug:0")
-        from opgen_jax.world.tasks import get_task
-
-        parts = spec.split(":")
-        mesh = get_task(parts[1], seed=int(parts[2]) if len(parts) > 2 else 0).mesh.copy()
-    mesh.apply_translation(-np.asarray(mesh.bounds, np.float64).mean(axis=0))
-    return mesh
 
 
 def cameras(w2c_blender: np.ndarray, size: int, scale: float = 1.0):
@@ -155,6 +131,7 @@ def main(args):
     bg_color = [1.0, 1.0, 1.0, 1.0]
 
     from opgen_jax.world.render import build_scene, render
+    from tests.generation.twins.true_object import load_object
 
     scene = build_scene(load_object(args.pretrained_model_name_or_path), table=False)
 
