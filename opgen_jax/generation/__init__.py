@@ -1,12 +1,14 @@
 """Novel-view generators behind one protocol, input-frame selection, spiral queries and view metrics."""
 
 from opgen_jax.generation.config import (
+    EscherNetConfig,
     ExternalConfig,
     GenerationConfig,
     HullConfig,
     OracleConfig,
     PcdConfig,
     ScanConfig,
+    Zero123ppConfig,
 )
 from opgen_jax.generation.metrics import chamfer, psnr, ssim, view_metrics
 from opgen_jax.generation.protocol import Generator, composite, nearest_views
@@ -16,6 +18,8 @@ from opgen_jax.generation.spiral import azimuth_deg, mean_azimuth_deg, ring_scan
 from opgen_jax.generation.stage import load_views, run_generation, save_views
 
 __all__ = [
+    "EscherNetConfig",
+    "Zero123ppConfig",
     "ExternalConfig",
     "GenerationConfig",
     "HullConfig",

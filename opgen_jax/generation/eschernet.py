@@ -64,8 +64,8 @@ from opgen_jax.generation.protocol import Generator, cam_to_world
 from opgen_jax.generation.registry import register_generator
 from opgen_jax.geometry import Cameras, Intrinsics, Views
 
-__all__ = ["DATA_TYPES", "FAULTS", "BLENDER_FROM_OPENCV", "eschernet_intrinsics", "plan", "write_data", "read_views",
-           "run_eschernet", "make_eschernet"]
+__all__ = ["DATA_TYPES", "FAULTS", "BLENDER_FROM_OPENCV", "eschernet_intrinsics", "plan", "choose_data_type",
+           "write_data", "read_views", "run_eschernet", "make_eschernet"]
 
 log = logging.getLogger(__name__)
 
