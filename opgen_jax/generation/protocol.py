@@ -30,9 +30,10 @@ class Generator(NamedTuple):
       name: registry name.
       generate: `generate(inputs, queries, key) -> Views`: from posed input views, the object seen
         from the query cameras. Pure in its arguments (given the generator's config and task).
-      any_pose: True if the output views are at the query poses (oracle, hull, pcd, external);
-        False if the generator returns its own fixed set of views whatever the queries are
-        (scan: its hemisphere; partial: the inputs).
+      any_pose: True if the output views are at the query cameras (oracle, hull, pcd, external);
+        False if the generator returns views at cameras of its own, which `Views.cameras` carry
+        (scan: its hemisphere; partial: the inputs; eschernet: on the query rays, far enough for
+        its field of view, at its fixed intrinsics; zero123pp: its fixed six-view grid).
     """
 
     name: str
