@@ -76,9 +76,10 @@ class HullConfig:
         carve (the workspace prior); nothing below the table (z < 0) is kept either.
       mask_margin_px: extra tolerance (pixels) of the mask test: a voxel survives a view if its
         projected footprint, plus half a pixel diagonal, plus this, reaches the mask. 0 is
-        conservative (the carve contains the true surface); the default -0.4 carves tighter,
-        which halves the Chamfer distance and raises SSIM at 48-64 px, with the surface then
-        lying on the carve's boundary voxels rather than strictly inside them.
+        conservative (the carve contains the true surface); the default -0.8 carves tighter,
+        chosen (with `keep_observed_dilate`) so that the hull's silhouettes near the bottleneck
+        match the true object's within 3 % on the six built-in tasks at 64 px, RGB only
+        (docs/geometry.md).
       use_depth: also carve free space in front of the observed depth, and keep the voxels
         holding observed depth points (`keep_observed`). Off by default: the paper's method is
         RGB only ("the depth images are only used for another baseline", OP-PCD); the inputs then
@@ -98,9 +99,12 @@ class HullConfig:
       relight: de-shade the input colours by the hull's own shading (albedo) and render under the
         scene's light, as the GT renders; False bakes the inputs' shading and renders unlit.
       min_shade: floor of the hull's shading when de-shading (bounds the albedo of dark pixels).
-      keep_observed: with `use_depth`, after symmetry completion, put back the carved voxels that
-        hold observed depth points (asymmetric parts the inputs saw, e.g. a handle).
-      keep_observed_dilate: ... dilated by this many voxels.
+      keep_observed: after symmetry completion, put back the carved voxels that the inputs saw
+        (asymmetric parts, e.g. a handle or a plane's wings): those holding the observed depth
+        points with `use_depth`, else (RGB only) those on the raw carve's surface as the inputs'
+        cameras see it (its z-buffer at their mask pixels).
+      keep_observed_dilate: ... dilated by this many voxels (2: the seen surface keeps its
+        thickness through the smoothing, so thin parts such as wings survive).
       revolve_min_fraction: a ring about the axis is kept if at least this fraction of it is
         carved (1 = the intersection over all azimuths).
       axis_search_m: the fitted axis lies within this distance (m) of the centre, per axis.
@@ -114,7 +118,7 @@ class HullConfig:
 
     resolution: int = 64
     half_size: float = 0.15
-    mask_margin_px: float = -0.4
+    mask_margin_px: float = -0.8
     use_depth: bool = False
     depth_margin: float = 0.01
     symmetry: str = "revolve"
@@ -123,7 +127,7 @@ class HullConfig:
     visibility_tol: float = 2.0
     relight: bool = True
     keep_observed: bool = True
-    keep_observed_dilate: int = 1
+    keep_observed_dilate: int = 2
     min_shade: float = 0.3
     revolve_min_fraction: float = 1.0
     axis_search_m: float = 0.04

@@ -138,6 +138,9 @@ def carve(views: Views, center: np.ndarray, cfg: HullConfig) -> tuple[np.ndarray
         outside = np.asarray(views.masks[i], np.uint8) == 0
         dist = cv2.distanceTransform(outside.astype(np.uint8), cv2.DIST_L2, 5)  # px to the mask
         reach = 0.87 * voxel * f / np.maximum(z[i], 1e-6) + 0.71 + cfg.mask_margin_px
+        # a negative margin trims the footprint, never a voxel whose centre projects into the mask
+        # (else a far view, whose footprint is small, would carve the whole object away)
+        reach = np.maximum(reach, 0.0)
         keep = ~in_frame | (dist[pv, pu] <= reach)
         if cfg.use_depth and views.depth is not None:
             d = np.asarray(views.depth[i], np.float32)
@@ -186,7 +189,12 @@ def _revolve(occ: np.ndarray, origin: np.ndarray, voxel: float, axis_xy: np.ndar
 
 def fit_axis(occ: np.ndarray, origin: np.ndarray, voxel: float, center: np.ndarray, cfg: HullConfig) -> np.ndarray:
     """`(2,)` world xy of the vertical axis, near `center`, whose solid of revolution keeps the most
-    volume of the carve (coarse-to-fine search over whole and then half voxels)."""
+    volume of the carve (coarse-to-fine search over whole and then half voxels).
+
+    (Scoring by how much of the seen surface the solid covers instead, which an RGB-only carve
+    might seem to need since it widens behind the object, lowered the far IoU on the built-in
+    tasks, fryer 0.79 -> 0.53, at equal near-bottleneck size: docs/geometry.md.)
+    """
     best = np.asarray(center[:2], np.float64)
     reach = int(np.ceil(cfg.axis_search_m / voxel))
     for step, k in ((voxel * max(1, reach // 4), 4), (voxel, max(1, reach // 4)), (0.5 * voxel, 1)):
@@ -208,6 +216,16 @@ def _observed(views: Views, origin: np.ndarray, voxel: float, R: int, dilate: in
     if dilate > 0:
         out = ndimage.binary_dilation(out, iterations=dilate)
     return out
+
+
+def _with_carve_depth(views: Views, carved: np.ndarray, origin: np.ndarray, voxel: float, sigma: float,
+                      device: str | None) -> Views:
+    """The input views with, as depth, the raw carve's surface z-buffer at their cameras (0 off it)."""
+    from opgen_jax.world.render import build_scene, render
+
+    mesh = _mesh_from_occupancy(carved, origin, voxel, sigma)
+    depth = np.asarray(render(build_scene(mesh, table=False, device=device), views.cameras, shadows=False).depth)
+    return Views(images=views.images, masks=views.masks, cameras=views.cameras, depth=depth.astype(np.float32))
 
 
 def _largest_component(occ: np.ndarray) -> np.ndarray:
@@ -358,13 +376,19 @@ def hull_model(views: Views, cfg: HullConfig, *, center: np.ndarray | None = Non
     occ, axis = carved, None
     if sym in ("mirror_view", "mirror_side"):
         occ = carved & _mirror(carved, origin, voxel, center, n)
-    elif sym == "revolve":
+    seen = None
+    if sym != "none" and cfg.keep_observed:
+        # what the inputs saw: the measured depth with `use_depth`, else the raw carve's own
+        # surface as the inputs see it (RGB only: the visual hull's front, which the masks pin down)
+        with_depth = views if (cfg.use_depth and views.depth is not None) else _with_carve_depth(
+            views, carved, origin, voxel, cfg.smooth_sigma, device)
+        seen = carved & _observed(with_depth, origin, voxel, R=carved.shape[0], dilate=cfg.keep_observed_dilate)
+    if sym == "revolve":
         axis = fit_axis(carved, origin, voxel, center, cfg)
         occ = carved & _revolve(carved, origin, voxel, axis, cfg.revolve_min_fraction)
         n = mirror_normal(views, np.array([axis[0], axis[1], center[2]]), "mirror_view")  # colour fill
-    if np.any(n) and cfg.use_depth and cfg.keep_observed and views.depth is not None:
-        # what the depth saw is there, symmetric or not (a mug's handle on one side)
-        occ |= carved & _observed(views, origin, voxel, R=carved.shape[0], dilate=cfg.keep_observed_dilate)
+    if np.any(n) and seen is not None:
+        occ |= seen  # what the inputs saw is there, symmetric or not (a mug's handle, a plane's wings)
     if not occ.any():  # the object is far from symmetric about that plane: keep the raw carve
         occ = carved
     occ = _largest_component(occ)

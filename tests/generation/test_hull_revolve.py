@@ -15,6 +15,10 @@ INTR = Intrinsics.from_fov(60, 48, 48)
 AXIS = np.array([0.012, -0.007])  # the true axis, off the centre the generator is told
 CENTER = np.array([0.0, 0.0, 0.045])
 
+# These tests pin the documented RGB-D variant (`use_depth`, with its earlier margin and
+# dilation); the RGB-only default is checked where the policy decides, in test_geometry_metrics.
+RGBD = dict(use_depth=True, mask_margin_px=-0.4, keep_observed_dilate=1)
+
 
 @pytest.fixture(scope="module")
 def cylinder_inputs():
@@ -40,11 +44,11 @@ def test_fitted_axis_is_the_cylinders(cylinder_inputs):
 def test_revolve_contains_the_surface_and_beats_the_mirror(cylinder_inputs):
     cyl, views = cylinder_inputs
     pts, _ = trimesh.sample.sample_surface(cyl, 4000, seed=0)
-    rev = hull_model(views, HullConfig(resolution=48, mask_margin_px=0.0, use_depth=True), center=CENTER, device="cpu")
+    rev = hull_model(views, HullConfig(resolution=48, **{**RGBD, "mask_margin_px": 0.0}), center=CENTER, device="cpu")
     assert rev.mesh.is_watertight and rev.axis is not None
     assert rev.contains(pts).mean() >= 0.95
     cd_rev = chamfer(rev.mesh, cyl)
-    cd_mir = chamfer(hull_model(views, HullConfig(resolution=48, symmetry="mirror_view"), center=CENTER,
+    cd_mir = chamfer(hull_model(views, HullConfig(resolution=48, symmetry="mirror_view", **RGBD), center=CENTER,
                                 device="cpu").mesh, cyl)
     print(f"cylinder chamfer: revolve {cd_rev * 1000:.1f} mm, mirror {cd_mir * 1000:.1f} mm")
     assert cd_rev < 0.8 * cd_mir and cd_rev < 1.3 * rev.voxel  # conservative carve: about a voxel
@@ -59,7 +63,7 @@ def test_relit_back_matches_the_true_shading_better(cylinder_inputs):
     gt = render(build_scene(cyl, table=False, device="cpu"), back)
     scores = {}
     for relight in (True, False):
-        m = hull_model(views, HullConfig(resolution=48, relight=relight), center=CENTER, device="cpu")
+        m = hull_model(views, HullConfig(resolution=48, relight=relight, **RGBD), center=CENTER, device="cpu")
         out = render_hull(m, back, device="cpu")
         both = out.masks & gt.mask
         assert both.sum() > 0.8 * gt.mask.sum()
