@@ -7,7 +7,12 @@ from scipy.spatial.transform import Rotation
 
 from opgen_jax.generation import GenerationConfig, HullConfig
 from opgen_jax.generation.hull import hull_model, render_hull
-from opgen_jax.generation.metrics import NEAR_DISTANCES_M, near_bottleneck_poses, silhouette, silhouette_summary
+from opgen_jax.generation.metrics import (
+    NEAR_DISTANCES_M,
+    near_bottleneck_poses,
+    silhouette,
+    silhouette_summary,
+)
 from opgen_jax.generation.oracle import gt_renderer
 from opgen_jax.generation.stage import generation_inputs, metrics_scan, silhouette_metrics
 
