@@ -261,9 +261,63 @@ def multirun(command: str, overrides: list[str]) -> int:
     launcher (basic, joblib, submitit, ray) runs the jobs, each into its own run directory."""
     jobs = expand_sweep(overrides)
     _validate_launcher(overrides)
-    for job in jobs:  # fail before any work is done
-        compose_config(job)
+    cfgs = [compose_config(job) for job in jobs]  # fail before any work is done
     print(f"sweep: {len(jobs)} job(s) of `opgen {command}`")
+    if command in ("train", "eval", "run") and any(c.policy.group_size() is not None for c in cfgs):
+        return _grouped_multirun(command, overrides)
+    return _launch(COMMANDS[command][0], overrides)
+
+
+def _grouped_multirun(command: str, overrides: list[str]) -> int:
+    """A sweep with `policy.group` (docs/grouped-training.md): the jobs' stages before training run
+    as a sweep, their compatible policies train together in this process, then the sweep of
+    `command` runs with every policy stage cached. Both sweeps write into one pinned sweep folder."""
+    import json
+    import shutil
+
+    from opgen_jax.pipeline import Pipeline, RunDir
+
+    sweep_dir = _sweep_dir(overrides)
+    pinned = [o for o in overrides if not o.startswith("hydra.sweep.dir=")] + [f"hydra.sweep.dir={sweep_dir}"]
+    manifest = Path(sweep_dir) / ".group-jobs"
+    shutil.rmtree(manifest, ignore_errors=True)
+    print(f"sweep: policy.group: the stages before training, per job, into {sweep_dir}")
+
+    def prepare(cfg) -> None:
+        from hydra.core.hydra_config import HydraConfig
+
+        p = _pipeline(cfg)
+        p.before_policy()
+        from opgen_jax.io import write_json
+
+        write_json({"run_dir": str(p.run.root), "overrides": list(HydraConfig.get().overrides.task)},
+                   manifest / f"{HydraConfig.get().job.num}.json")
+
+    _launch(prepare, pinned)
+    records = [json.loads(f.read_text()) for f in sorted(manifest.glob("*.json"), key=lambda f: int(f.stem))]
+    pipes = [Pipeline(compose_config([*r["overrides"], f"run_dir={r['run_dir']}"]), RunDir(Path(r["run_dir"])))
+             for r in records]
+    Pipeline.policy_groups(pipes)
+    shutil.rmtree(manifest, ignore_errors=True)
+    print(f"sweep: policy.group: policies trained; `opgen {command}` per job")
+    return _launch(COMMANDS[command][0], pinned)
+
+
+def _sweep_dir(overrides: list[str]) -> str:
+    """The sweep folder hydra would make for these overrides (configs/config.yaml: hydra.sweep.dir)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        hcfg = compose(config_name="config", overrides=expand_sweep(overrides)[0] +
+                       [o for o in overrides if o.startswith("hydra.sweep.dir=")], return_hydra_config=True)
+        return str(OmegaConf.select(hcfg, "hydra.sweep.dir"))
+
+
+def _launch(fn, overrides: list[str]) -> int:
+    """Hydra's launcher runs `fn(cfg)` for every job of the sweep, each into its own run directory."""
     import hydra
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
@@ -280,7 +334,7 @@ def multirun(command: str, overrides: list[str]) -> int:
         if cfg.run_dir is None:
             hc = HydraConfig.get()
             cfg.run_dir = str(Path(hc.sweep.dir) / (hc.sweep.subdir or str(hc.job.num)))
-        COMMANDS[command][0](cfg)
+        fn(cfg)
 
     argv = sys.argv
     try:

@@ -284,7 +284,9 @@ class Pipeline:
         k_gen = config_key(k_demo, gen, cfg.generator if gen else None, cfg.nerf if gen else None, cfg.mesh_resolution)
         k_atg = config_key(k_gen, cfg.sdf, cfg.atg, cfg.augment.num_points, cfg.task)
         k_data = config_key(k_atg, cfg.augment, self.spec)
-        k_policy = config_key(k_data if not cfg.dataset else _file_key(cfg.dataset), cfg.policy)
+        # policy.group schedules the training only (the same files either way): not in the key
+        k_policy = config_key(k_data if not cfg.dataset else _file_key(cfg.dataset),
+                              {k: v for k, v in dataclasses.asdict(cfg.policy).items() if k != "group"})
         # the paper's simulator (eval.simulator=nerf): a field fitted to the full GT scan
         scan_cfg = dataclasses.replace(cfg.generator, generator="scan")
         k_sim = config_key(k_demo, scan_cfg, cfg.nerf)
@@ -510,11 +512,45 @@ class Pipeline:
         elif not self.run.is_done("policy", self.keys["policy"], ["policy/metrics.json"]):
             self._policy()
 
+    def before_policy(self) -> None:
+        """The stages the policy stage needs, run (or reused) without training: this run's dataset
+        (nothing for a given `dataset=` or a method without a policy)."""
+        if self.spec.policy:
+            self._check_given_dataset()
+            if not self.cfg.dataset:
+                self.dataset()
+
     def _policy(self) -> None:
         from opgen_jax.policy import train_policy
 
         train_policy(self.dataset_path(), self.run.folder("policy"),
                      self.cfg.policy, _key(self.cfg, "policy"))
+
+    @staticmethod
+    def policy_groups(pipes: Sequence[Pipeline], *, log: Callable[[str], None] = print) -> None:
+        """The policy stage of several runs trained together (`policy.group`, docs/grouped-training.md):
+        runs whose stage is not done are partitioned by `opgen_jax.policy.group.partition` and each
+        group trained as one vmapped program; every run's stage is then cached as if trained alone.
+        Call `before_policy` on each first."""
+        from opgen_jax.policy.group import partition, train_group
+
+        todo = [p for p in pipes if p.spec.policy
+                and not p.run.is_done("policy", p.keys["policy"], ["policy/metrics.json"])]
+        sizes = [p.cfg.policy.group_size() or 0 for p in todo]
+        for idx in partition([p.cfg.policy for p in todo], max_size=min(sizes, default=0)):
+            group = [todo[i] for i in idx]
+            log(f"[policy] training a group of {len(group)}: {', '.join(str(p.run.root) for p in group)}")
+
+            def train(group=group):
+                train_group([p.dataset_path() for p in group], [p.run.folder("policy") for p in group],
+                            [p.cfg.policy for p in group], [_key(p.cfg, "policy") for p in group])
+
+            # each run's stage bookkeeping (markers, timings, clearing a changed key) around one training
+            for p in reversed(group):
+                def train(p=p, inner=train):
+                    run_stage(p.run, "policy", p.keys["policy"], ["policy/metrics.json"], inner, log=p.log,
+                              resumable=["policy"])
+            train()
 
     def evaluate(self) -> dict:
         self.policy()

@@ -3,7 +3,8 @@ training (M models in one vmapped step: aggregate model-steps/s and device memor
 
 Usage: python experiments/bench/policy_bench.py [--small] [--steps N] [--batch-sizes 64 256]
        python experiments/bench/policy_bench.py --group [--small] [--group-sizes 1 2 4 8]
-           [--dtypes bfloat16 float32] [--out policy_group.json]
+           [--dtypes bfloat16 float32] [--formulations vmap loop] [--out policy_group.json]
+       python experiments/bench/policy_bench.py --variants [base flat_opt spc500] [--dtypes bfloat16]
 """
 
 from __future__ import annotations
@@ -90,7 +91,8 @@ def _memory(device) -> dict:
 
 
 def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_size: int = 64, steps: int = 100,
-                cfg: PolicyConfig | None = None, repeats: int = 3, num_points: int = 2048, device=None) -> dict:
+                cfg: PolicyConfig | None = None, repeats: int = 3, num_points: int = 2048, device=None,
+                formulations=("vmap",)) -> dict:
     """Times grouped training (`opgen_jax.policy.group`): M models, each on its own copy of a
     synthetic dataset, trained by one vmapped step on one device.
 
@@ -104,9 +106,10 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
       repeats: timed calls; the median is reported.
       num_points: samples of each model's dataset.
       device: the device (default the first local one).
+      formulations: GroupTrainer formulations to time ("vmap", "loop"); M = 1 is timed once.
 
     Returns:
-      {"device", "config", "num_params", "rows": [{"dtype", "M", "model_steps_per_s",
+      {"device", "config", "num_params", "rows": [{"dtype", "formulation", "M", "model_steps_per_s",
       "steps_per_s", "speedup_vs_M1", "step_ms", "program_bytes", "memory": {...}}]}, where
       program_bytes is XLA's own account of the compiled program (arguments + outputs + temporaries,
       less aliased donations) and memory the backend's counters after the timed calls.
@@ -121,8 +124,10 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
     for dtype in dtypes:
         c = dataclasses.replace(cfg, batch_size=batch_size, steps_per_call=steps, compute_dtype=dtype)
         base = None
-        for m in group_sizes:
-            gt = GroupTrainer(c, device)
+        for form, m in [(f, m) for f in formulations for m in group_sizes]:
+            if m == 1 and form != formulations[0]:
+                continue  # one model: the formulations are the same program
+            gt = GroupTrainer(c, device, form)
             host = gt.lone.host_data(img, act, np.arange(num_points), np.ones(num_points), np.arange(0))
             data = gt.put(stack_data([host] * m))
             states = [gt.lone.init_state(jax.random.PRNGKey(i)) for i in range(m)]
@@ -148,7 +153,7 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
             t = statistics.median(times)
             sps = steps / t
             base = base or m * sps
-            out["rows"].append({"dtype": dtype, "M": m, "model_steps_per_s": m * sps, "steps_per_s": sps,
+            out["rows"].append({"dtype": dtype, "formulation": form, "M": m, "model_steps_per_s": m * sps, "steps_per_s": sps,
                                 "speedup_vs_M1": m * sps / base, "step_ms": 1000 * t / steps,
                                 "program_bytes": program_bytes, "memory": _memory(device),
                                 "finite": bool(np.isfinite(np.asarray(losses)).all())})
@@ -156,15 +161,63 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
     return out
 
 
+VARIANTS = ("base", "flat_opt", "spc500")
+
+
+def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: int = 64, steps: int = 100,
+                        cfg: PolicyConfig | None = None, repeats: int = 3, num_points: int = 2048,
+                        device=None) -> dict:
+    """Times the lone training step under candidate fusions (the step is launch- and latency-bound):
+
+    - "base": the trainer as it is (`steps` steps fused into one lax.scan on accelerators);
+    - "flat_opt": AdamW through `optax.flatten` (the update of all ~200 parameter arrays as one
+      vector: a few large kernels instead of one small one per array; same numbers, other
+      optimiser-state layout, so a trainer change would need a config switch);
+    - "spc500": 5x longer scans (steps_per_call=500): what per-call dispatch and the host sync
+      still cost.
+
+    Returns:
+      {"device", "dtype", "batch_size", "variants": {name: steps_per_s}}.
+    """
+    import optax
+
+    cfg = cfg or PolicyConfig()
+    device = device or jax.local_devices()[0]
+    rng = np.random.default_rng(0)
+    s = cfg.image_size
+    img = rng.integers(0, 256, (num_points, s, s, 3), dtype=np.uint8)
+    act = rng.uniform(-1, 1, (num_points, cfg.pred_horizon, cfg.action_dim)).astype(np.float32)
+    out = {"device": device.device_kind, "dtype": dtype, "batch_size": batch_size, "variants": {}}
+    for v in variants:
+        n = 5 * steps if v == "spc500" else steps
+        c = dataclasses.replace(cfg, batch_size=batch_size, steps_per_call=n, compute_dtype=dtype)
+        tr = Trainer(c, [device])
+        if v == "flat_opt":
+            tr.tx = optax.flatten(tr.tx)  # before init_state: the state carries its optimiser
+        state = tr.init_state(jax.random.PRNGKey(0))
+        data = tr.device_data(img, act, np.arange(num_points), np.ones(num_points), np.arange(0))
+        state, losses = tr.run(state, data, n)
+        jax.block_until_ready(losses)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            state, losses = tr.run(state, data, n)
+            jax.block_until_ready(losses)
+            times.append(time.perf_counter() - t0)
+        out["variants"][v] = n / statistics.median(times)
+        del state, data, tr
+    return out
+
+
 def group_table(res: dict) -> str:
     """The M rows of `bench_group` as a text table."""
     lines = [f"grouped policy training on {res['device']} ({res['num_params'] / 1e6:.1f} M parameters per model)",
-             f"{'dtype':9s} {'M':>3s} {'model-steps/s':>14s} {'steps/s':>9s} {'x M=1':>6s} {'ms/step':>8s} "
+             f"{'dtype':9s} {'form':5s} {'M':>3s} {'model-steps/s':>14s} {'steps/s':>9s} {'x M=1':>6s} {'ms/step':>8s} "
              f"{'program MiB':>12s} {'peak MiB':>9s}"]
     for r in res["rows"]:
         prog = f"{r['program_bytes'] / 2**20:.0f}" if r["program_bytes"] else "-"
         peak = r["memory"].get("peak_bytes_in_use")
-        lines.append(f"{r['dtype']:9s} {r['M']:3d} {r['model_steps_per_s']:14.1f} {r['steps_per_s']:9.1f} "
+        lines.append(f"{r['dtype']:9s} {r['formulation']:5s} {r['M']:3d} {r['model_steps_per_s']:14.1f} {r['steps_per_s']:9.1f} "
                      f"{r['speedup_vs_M1']:6.2f} {r['step_ms']:8.2f} {prog:>12s} "
                      f"{(f'{peak / 2**20:.0f}' if peak else '-'):>9s}")
     return "\n".join(lines)
@@ -180,13 +233,22 @@ def main():
     ap.add_argument("--group", action="store_true", help="grouped training: M models in one vmapped step")
     ap.add_argument("--group-sizes", type=int, nargs="+", default=[1, 2, 4, 8])
     ap.add_argument("--dtypes", nargs="+", default=["bfloat16", "float32"])
+    ap.add_argument("--formulations", nargs="+", default=["vmap"], help="vmap and/or loop (GroupTrainer)")
+    ap.add_argument("--variants", nargs="*", help=f"time the lone step's candidate fusions {VARIANTS}")
     ap.add_argument("--out", help="write the JSON result here")
     args = ap.parse_args()
     kw = dict(SMALL) if args.small else {}
+    if args.variants is not None:
+        res = bench_step_variants(tuple(args.variants) or VARIANTS, args.dtypes[0], args.batch_sizes[0], args.steps,
+                                  cfg=PolicyConfig(**kw), repeats=args.repeats, num_points=256 if args.small else 2048)
+        print(json.dumps(res, indent=2))
+        if args.out:
+            Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
+        return
     if args.group:
         res = bench_group(tuple(args.group_sizes), tuple(args.dtypes), batch_size=args.batch_sizes[0],
                           steps=args.steps, cfg=PolicyConfig(**kw), repeats=args.repeats,
-                          num_points=256 if args.small else 2048)
+                          num_points=256 if args.small else 2048, formulations=tuple(args.formulations))
         print(group_table(res))
         if args.out:
             Path(args.out).write_text(json.dumps(res, indent=2) + "\n")

@@ -46,6 +46,11 @@ class PolicyConfig:
       steps_per_call: training steps fused into one jitted lax.scan call.
       compute_dtype: "float32" or "bfloat16" (parameters stay float32).
       num_devices: data-parallel devices (0 = all local devices).
+      group: grouped training of a sweep's jobs (`opgen run -m ... policy.group=auto`,
+        docs/grouped-training.md): "off" trains each job alone; "auto" trains the jobs whose
+        configs agree (`policy.group.group_key`) together, as one vmapped program on one device;
+        an integer N does the same in groups of at most N. Changes no numbers and no files, so it
+        is not part of the stage cache key.
     """
 
     image_size: int = 64
@@ -83,6 +88,7 @@ class PolicyConfig:
     steps_per_call: int = 100
     compute_dtype: str = "float32"
     num_devices: int = 0
+    group: str = "off"
 
     def __post_init__(self):
         self.down_dims = tuple(int(d) for d in self.down_dims)
@@ -118,6 +124,9 @@ class PolicyConfig:
                 bad(name, "must be positive")
         if self.num_devices < 0:
             bad("num_devices", "must be >= 0 (0 = all local devices)")
+        self.group = str(self.group)
+        if self.group not in ("off", "auto") and not (self.group.isdigit() and int(self.group) > 0):
+            bad("group", "must be 'off', 'auto' or a positive group size such as 4")
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -132,6 +141,10 @@ class PolicyConfig:
         if unknown:
             raise ConfigError(f"unknown policy option(s) {unknown}; valid: {sorted(names)}")
         return cls(**d)
+
+    def group_size(self) -> int | None:
+        """None when `group` is off, else the largest group (0 = unbounded)."""
+        return None if self.group == "off" else (0 if self.group == "auto" else int(self.group))
 
     def arch(self) -> dict[str, Any]:
         """The fields that fix the parameter and optimiser-state structure."""

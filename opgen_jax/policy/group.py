@@ -18,7 +18,7 @@ from opgen_jax.policy.config import PolicyConfig
 from opgen_jax.policy.loop import NOT_TRAINING_FIELDS, ModelRun, _Clock
 from opgen_jax.policy.trainer import DeviceData, Trainer, TrainState
 
-__all__ = ["GroupTrainer", "group_key", "partition", "stack_data", "train_group"]
+__all__ = ["FORMULATIONS", "GroupTrainer", "group_key", "partition", "stack_data", "train_group"]
 
 
 def group_key(cfg: PolicyConfig) -> str:
@@ -76,18 +76,35 @@ def stack_data(hosts: Sequence[DeviceData]) -> DeviceData:
     )
 
 
+FORMULATIONS = ("vmap", "loop")
+
+
 class GroupTrainer:
-    """The lone Trainer's step, vmapped over a leading model axis of the state and the data.
+    """The lone Trainer's step over a leading model axis of the state and the data.
 
     Args:
       cfg: the shared policy config.
       device: the one device the group trains on (default the first local device).
+      formulation: "vmap" (default): `jax.vmap` of the step, so each convolution of the M models
+        is one batched (grouped) convolution; "loop": the M steps written one after another in
+        the same program (ordinary convolutions, one kernel per model; XLA still fuses and
+        schedules them as one program). Which is faster is the GPU's call (cuDNN's grouped
+        convolutions are not always its fastest); experiments/bench/policy_bench.py times both.
     """
 
-    def __init__(self, cfg: PolicyConfig, device=None):
+    def __init__(self, cfg: PolicyConfig, device=None, formulation: str = "vmap"):
         device = device if device is not None else jax.local_devices()[0]
+        if formulation not in FORMULATIONS:
+            raise ConfigError(f"formulation={formulation!r}: expected one of {FORMULATIONS}")
         self.lone = Trainer(cfg, [device])
-        step = jax.vmap(self.lone.train_step)
+        self.formulation = formulation
+        if formulation == "vmap":
+            step = jax.vmap(self.lone.train_step)
+        else:
+            def step(state, data):
+                m = state.step.shape[0]
+                outs = [self.lone.train_step(_take(state, i), _take(data, i)) for i in range(m)]
+                return _stack([o[0] for o in outs]), jnp.stack([o[1] for o in outs])
         self._step = jax.jit(step, donate_argnums=0)
         self._run = jax.jit(lambda s, d, n: jax.lax.scan(lambda s, _: step(s, d), s, None, length=n),
                             static_argnums=2, donate_argnums=0)

@@ -81,7 +81,9 @@ class ModelRun:
         ds = load_dataset(dataset_path)
         _check_dataset(ds, cfg, dataset_path)
         stats = {k: v.tolist() for k, v in ds.stats.items()}
-        saved = {"format": _FORMAT, "policy": cfg.to_dict(), "action_stats": stats}
+        # `group` only schedules the training: a policy folder reads the same whichever way it was trained
+        policy = {k: v for k, v in cfg.to_dict().items() if k != "group"}
+        saved = {"format": _FORMAT, "policy": policy, "action_stats": stats}
         k_state, k_split = jax.random.split(_raw_key(key))
         latest_dir = out_dir / "checkpoints" / "latest"
         state = None

@@ -1,0 +1,97 @@
+"""A training run killed at any of its writes resumes to the uninterrupted result, and its
+`metrics.json` names the step held in `checkpoints/best` (lone and grouped runs)."""
+
+import jax
+import numpy as np
+import pytest
+
+from opgen_jax.policy import Policy, PolicyConfig, train_policy
+from opgen_jax.policy import checkpoint as ckpt
+from opgen_jax.policy.group import train_group
+from tests.policy.synthetic import write_synthetic
+from tests.policy.test_group import TINY
+
+CFG = dict(TINY, num_steps=4)  # evaluations at 2 and 4
+
+
+class Killed(Exception):
+    """Stands in for a kill -9 at a write: raised just before the write happens."""
+
+
+def kill_at(monkeypatch, n: int) -> list:
+    """Makes the n-th write of the training stage (1-based) raise Killed; returns the writes seen."""
+    seen = []
+
+    def hook(what, path):
+        seen.append((what, path))
+        if len(seen) == n:
+            raise Killed(f"{what} {path}")
+
+    monkeypatch.setattr(ckpt, "WRITE_HOOK", hook)
+    return seen
+
+
+def leaves(folder, which):
+    return [np.asarray(x) for x in jax.tree.leaves(Policy.load(folder, which=which).params)]
+
+
+def assert_consistent(out_dir, metrics, ref, ref_dir, atol=0.0):
+    """The resumed run equals the reference and its metrics name the best checkpoint's step."""
+    assert metrics["eval_steps"] == ref["eval_steps"]
+    np.testing.assert_allclose(metrics["val_loss"], ref["val_loss"], rtol=atol, atol=atol)
+    assert metrics["best_step"] == ref["best_step"]
+    step, val = ckpt.best_record(out_dir)
+    assert step == metrics["best_step"] and val == pytest.approx(metrics["best_val_loss"], abs=1e-6)
+    for x, y in zip(leaves(out_dir, "best"), leaves(ref_dir, "best"), strict=True):
+        np.testing.assert_allclose(x, y, rtol=atol, atol=atol)
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    root = tmp_path_factory.mktemp("kill")
+    paths = []
+    for i, k in enumerate((64, 40)):
+        write_synthetic(root / f"d{i}.zarr", k=k, seed=i)
+        paths.append(root / f"d{i}.zarr")
+    return root, paths
+
+
+def test_lone_run_killed_at_every_write(data, tmp_path, monkeypatch):
+    root, paths = data
+    cfg = PolicyConfig(**CFG)
+    key = jax.random.PRNGKey(3)
+    seen = kill_at(monkeypatch, 0)  # counts only
+    ref = train_policy(paths[0], tmp_path / "ref", cfg, key, progress=False)
+    kinds = [w for w, _ in seen]
+    assert kinds[0] == "config" and kinds.count("latest") == 2 and kinds.count("best") >= 1
+    # at each evaluation: best (when improved) before latest before metrics.json
+    assert kinds[1:4] == ["best", "latest", "metrics"]
+    for n in range(1, len(seen) + 1):
+        out = tmp_path / f"k{n}"
+        kill_at(monkeypatch, n)
+        with pytest.raises(Killed):
+            train_policy(paths[0], out, cfg, key, progress=False)
+        monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
+        metrics = train_policy(paths[0], out, cfg, key, progress=False)
+        assert_consistent(out, metrics, ref, tmp_path / "ref")
+
+
+def test_group_killed_between_the_models_saves(data, tmp_path, monkeypatch):
+    root, paths = data
+    cfg = PolicyConfig(**CFG)
+    keys = [jax.random.PRNGKey(5), jax.random.PRNGKey(6)]
+    refs = train_group(paths, [tmp_path / "ref0", tmp_path / "ref1"], [cfg] * 2, keys, progress=False)
+    seen = kill_at(monkeypatch, 0)
+    train_group(paths, [tmp_path / "count0", tmp_path / "count1"], [cfg] * 2, keys, progress=False)
+    kinds = [w for w, _ in seen]
+    # the first evaluation's writes: model 0's best, latest, metrics, then model 1's
+    first = kinds.index("metrics", kinds.index("metrics") + 1) + 1
+    for n in range(3, first + 1):  # from model 0's best (after both config.json) to model 1's metrics
+        outs = [tmp_path / f"k{n}-0", tmp_path / f"k{n}-1"]
+        kill_at(monkeypatch, n)
+        with pytest.raises(Killed):
+            train_group(paths, outs, [cfg] * 2, keys, progress=False)
+        monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
+        metrics = train_group(paths, outs, [cfg] * 2, keys, progress=False)
+        for i in range(2):
+            assert_consistent(outs[i], metrics[i], refs[i], tmp_path / f"ref{i}", atol=2e-5)
