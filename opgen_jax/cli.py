@@ -14,7 +14,8 @@ from opgen_jax.errors import ConfigError, OpgenError
 
 __all__ = ["main", "compose_config", "COMMANDS"]
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+# the config groups ship inside the package (package data), so an installed opgen finds them
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 
 def _pipeline(cfg):
@@ -160,8 +161,8 @@ def compose_config(overrides: list[str]):
     from opgen_jax.config import register_configs, to_library
 
     if not CONFIG_DIR.is_dir():
-        raise ConfigError(f"config folder not found: {CONFIG_DIR} (install from a source checkout: "
-                          "pip install -e .)")
+        raise ConfigError(f"config folder not found: {CONFIG_DIR} (a broken install: "
+                          "reinstall opgen_jax, e.g. pip install --force-reinstall .)")
     register_configs()
     GlobalHydra.instance().clear()
     try:
@@ -177,7 +178,7 @@ def compose_config(overrides: list[str]):
             text += f": {str(e.__cause__).splitlines()[0]}"
         msg = [line.strip() for line in text.strip().splitlines() if line.strip()]
         raise ConfigError(" ".join(msg) +
-                          " (see configs/ for the groups and opgen_jax/config.py for the keys)") from None
+                          " (see opgen_jax/configs/ for the groups and opgen_jax/config.py for the keys)") from None
 
 
 _LAUNCHER_PLUGINS = {
@@ -211,7 +212,7 @@ def expand_sweep(overrides: list[str]) -> list[list[str]]:
     return [list(combo) for combo in itertools.product(*axes)]
 
 
-# hydra's default job folder name (`override_dirname`, configs/config.yaml) holds every override of
+# hydra's default job folder name (`override_dirname`, opgen_jax/configs/config.yaml) holds every override of
 # the command line, which passes the file system's 255-byte limit once a sweep fixes a dozen
 # options; a job's folder is named by the swept options alone, and by its number past this length.
 MAX_JOB_DIRNAME = 200

@@ -1,33 +1,26 @@
 """`opgen bench`: every stage's benchmark, warm-up excluded, medians of repeats, device printed.
 
 The measuring functions live beside the code they measure (`world.render.bench_render`,
-`evaluate.bench.bench_rollouts`) or in `experiments/bench/` (radiance field, ATG, policy, physics), which
-is loaded from the source checkout.
+`evaluate.bench.bench_rollouts`) or in this package's modules (radiance field, ATG, policy,
+physics), each also a script: `python -m opgen_jax.bench.<name>_bench --help`.
 """
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 import json
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 from opgen_jax.errors import ConfigError
 
 __all__ = ["STAGES", "run_bench"]
 
-_EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments" / "bench"
 
-
-def _from_experiments(module: str, fn: str) -> Callable:
-    path = _EXPERIMENTS / f"{module}.py"
-    if not path.exists():
-        raise ConfigError(f"benchmark {path} not found: run `opgen bench` from a source checkout")
-    spec = importlib.util.spec_from_file_location(f"opgen_bench_{module}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return getattr(mod, fn)
+def _bench_fn(module: str, fn: str) -> Callable:
+    """`opgen_jax.bench.<module>.<fn>`, imported only when its stage is benchmarked (each pulls in
+    its own heavy dependencies)."""
+    return getattr(importlib.import_module(f"opgen_jax.bench.{module}"), fn)
 
 
 def _render(small: bool) -> dict:
@@ -40,17 +33,17 @@ def _render(small: bool) -> dict:
 
 
 def _nerf(small: bool) -> dict:
-    return _from_experiments("nerf_bench", "bench_nerf")(**({"n_views": 40, "max_steps": 600} if small else {}))
+    return _bench_fn("nerf_bench", "bench_nerf")(**({"n_views": 40, "max_steps": 600} if small else {}))
 
 
 def _atg(small: bool) -> dict:
-    return _from_experiments("atg_bench", "bench_atg")(num_points=2000 if small else 20000, repeats=1 if small else 3)
+    return _bench_fn("atg_bench", "bench_atg")(num_points=2000 if small else 20000, repeats=1 if small else 3)
 
 
 def _policy(small: bool) -> dict:
     from opgen_jax.policy import PolicyConfig
 
-    fn = _from_experiments("policy_bench", "bench_policy")
+    fn = _bench_fn("policy_bench", "bench_policy")
     if small:
         return fn(batch_sizes=(64,), steps=20, repeats=1,
                   cfg=PolicyConfig(resnet_width=8, down_dims=(32, 64), diffusion_step_embed_dim=32))
@@ -64,7 +57,7 @@ def _eval(small: bool) -> dict:
 
 
 def _physics(small: bool) -> dict:
-    fn = _from_experiments("physics_bench", "bench_physics")
+    fn = _bench_fn("physics_bench", "bench_physics")
     if small:
         return fn(n=8, backends=("serial", "rollout"))
     import jax

@@ -5,7 +5,7 @@ excluded, median of `repeats`. Also times ATG + rendering the K 64x64 wrist view
 renderer. Targets: <= 1 s for 20k points on one H100 (paper: ~300 s), rendering <= 0.5 s
 (paper: ~28 s).
 
-    .venv/bin/python experiments/bench/atg_bench.py --num-points 20000
+    python -m opgen_jax.bench.atg_bench --num-points 20000
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ cameras; 20 held-out cameras on a rotated spiral. GPU: the default (paper) `Nerf
 smoke preset. Compile time is excluded (a warm-up fit and render first), every timing is taken
 after `block_until_ready`.
 
-    python experiments/bench/nerf_bench.py [--n-views 100] [--res 64] [--target 30]
+    python -m opgen_jax.bench.nerf_bench [--n-views 100] [--res 64] [--target 30]
 """
 
 from __future__ import annotations

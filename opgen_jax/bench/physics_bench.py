@@ -6,8 +6,8 @@ steps x 25 MuJoCo steps a pose); reports seconds, poses/s, and how far each back
 first one (success flags, largest value gap). Takes ~1 min for n=200 serial + rollout on a 2-core
 CPU; `--small` (n=8) a few seconds.
 
-    python experiments/bench/physics_bench.py [--n 200] [--task mug] [--backends serial rollout mjx]
-    python experiments/bench/physics_bench.py --n 16 --hold-s 1.0 --backends rollout mjx   # MJX vs MuJoCo (GPU)
+    python -m opgen_jax.bench.physics_bench [--n 200] [--task mug] [--backends serial rollout mjx]
+    python -m opgen_jax.bench.physics_bench --n 16 --hold-s 1.0 --backends rollout mjx   # MJX vs MuJoCo (GPU)
 """
 
 from __future__ import annotations

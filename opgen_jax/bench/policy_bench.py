@@ -1,6 +1,6 @@
 """Benchmark of the diffusion policy: training steps/s and DDIM inference latency (warm-up excluded).
 
-Usage: python experiments/bench/policy_bench.py [--small] [--steps N] [--batch-sizes 64 256]
+Usage: python -m opgen_jax.bench.policy_bench [--small] [--steps N] [--batch-sizes 64 256]
 """
 
 from __future__ import annotations

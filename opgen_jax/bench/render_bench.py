@@ -5,7 +5,7 @@ and rays/s for host outputs (`render`, numpy), the segmented rgb alone (`render_
 dataset stage's path) and device outputs (`render_warp`).
 Takes ~1 min on a 2-core CPU with the defaults; a second or so on a GPU.
 
-    python experiments/bench/render_bench.py --cameras 1000 [--repeats 5] [--device cpu|cuda:0]
+    python -m opgen_jax.bench.render_bench --cameras 1000 [--repeats 5] [--device cpu|cuda:0]
 """
 
 from __future__ import annotations

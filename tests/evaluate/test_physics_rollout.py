@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from opgen_jax.bench import _from_experiments
+from opgen_jax.bench.physics_bench import bench_physics
 from opgen_jax.errors import ConfigError
 from opgen_jax.evaluate.config import PhysicsConfig
 from opgen_jax.evaluate.physics import PhysicsScene, check_skill, skill_targets
@@ -107,7 +107,7 @@ def test_check_skill_rejects_an_unknown_impl():
 
 
 def test_physics_bench_smoke():
-    bench = _from_experiments("physics_bench", "bench_physics")
+    bench = bench_physics
     out = bench(n=2, cfg=PhysicsConfig(hold_s=0.25, settle_s=0.5))
     assert set(out["backends"]) == {"serial", "rollout"}
     assert out["backends"]["rollout"]["flags_agree"] == 1.0
