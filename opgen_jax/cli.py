@@ -150,35 +150,90 @@ def _has_cuda() -> bool:
         return False
 
 
+# Keys spelled two ways on the command line: the alias is rewritten to the canonical key before
+# hydra sees it, so that `--cfg job`, the stage cache and the run agree. K, the number of anchored
+# poses and of samples, is `augment.num_points` (config.yaml makes `atg.num_points` follow it).
+KEY_ALIASES = {"atg.num_points": "augment.num_points"}
+
+
+def canonical_overrides(overrides: list[str]) -> list[str]:
+    """`overrides` with each alias key of `KEY_ALIASES` spelled canonically.
+
+    Raises:
+      ConfigError: an alias and its canonical key set to different values.
+    """
+    out, given = [], {}
+    for o in overrides:
+        key, eq, value = o.partition("=")
+        prefix = "+" if key.startswith("+") and not key.startswith("++") else ("++" if key.startswith("++") else "")
+        name = key[len(prefix):]
+        if eq and name in KEY_ALIASES:
+            name = KEY_ALIASES[name]
+            o = f"{prefix}{name}={value}"
+        if eq and name in KEY_ALIASES.values():
+            if name in given and given[name] != value:
+                raise ConfigError(f"{name} is given twice, as {given[name]} and {value} (atg.num_points is "
+                                  f"{KEY_ALIASES.get('atg.num_points')}: one number, K); set it once")
+            if name in given:
+                continue
+            given[name] = value
+        out.append(o)
+    return out
+
+
+def _to_library_config(dcfg):
+    """The composed hydra config as an `OpgenConfig`, its method checked."""
+    from omegaconf import OmegaConf
+
+    from opgen_jax.config import to_library
+    from opgen_jax.methods import validate_method
+
+    cfg = to_library(OmegaConf.to_object(dcfg))
+    validate_method(cfg.method, cfg.method_spec)
+    return cfg
+
+
+def _config_error(e: Exception) -> ConfigError:
+    text = str(e).split("Config search path")[0]
+    if e.__cause__ is not None:
+        text += f": {str(e.__cause__).splitlines()[0]}"
+    msg = [line.strip() for line in text.strip().splitlines() if line.strip()]
+    return ConfigError(" ".join(msg) + " (see opgen_jax/configs/ for the groups and opgen_jax/config.py for the keys)")
+
+
+def _auto_preset() -> str:
+    return "paper" if _has_cuda() else "cpu"
+
+
 def compose_config(overrides: list[str]):
-    """Composes configs/ + overrides into a typed `OpgenConfig`; config mistakes raise ConfigError."""
+    """Composes opgen_jax/configs/ + overrides into a typed `OpgenConfig`.
+
+    `preset=auto` (the default) resolves to `paper` on a machine with a CUDA GPU, else `cpu`.
+
+    Raises:
+      ConfigError: an unknown group, option or value, or an inconsistent method.
+    """
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
-    from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from opgen_jax.config import register_configs, to_library
+    from opgen_jax.config import register_configs
 
     if not CONFIG_DIR.is_dir():
         raise ConfigError(f"config folder not found: {CONFIG_DIR} (a broken install: "
                           "reinstall opgen_jax, e.g. pip install --force-reinstall .)")
+    overrides = canonical_overrides(overrides)
     register_configs()
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
             cfg = compose(config_name="config", overrides=overrides)
             if cfg.preset_name == "auto":
-                preset = "paper" if _has_cuda() else "cpu"
-                cfg = compose(config_name="config", overrides=[*overrides, f"preset={preset}"])
-        return to_library(OmegaConf.to_object(cfg))
+                cfg = compose(config_name="config", overrides=[*overrides, f"preset={_auto_preset()}"])
+            return _to_library_config(cfg)
     except (HydraException, OmegaConfBaseException, ValueError) as e:
-        text = str(e).split("Config search path")[0]
-        if e.__cause__ is not None:
-            text += f": {str(e.__cause__).splitlines()[0]}"
-        msg = [line.strip() for line in text.strip().splitlines() if line.strip()]
-        raise ConfigError(" ".join(msg) +
-                          " (see opgen_jax/configs/ for the groups and opgen_jax/config.py for the keys)") from None
+        raise _config_error(e) from None
 
 
 _LAUNCHER_PLUGINS = {
@@ -257,38 +312,120 @@ def _validate_launcher(overrides: list[str]) -> None:
                                   f"pip install {package} (or pip install -e '.[cluster]')")
 
 
-def multirun(command: str, overrides: list[str]) -> int:
+def _with_resolved_preset(overrides: list[str]) -> list[str]:
+    """`overrides` plus `preset=paper|cpu` where they leave the preset `auto` (ConfigError on a
+    bad override)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from opgen_jax.config import register_configs
+
+    register_configs()
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+            preset = str(compose(config_name="config", overrides=overrides).preset_name)
+    except (HydraException, OmegaConfBaseException, ValueError) as e:
+        raise _config_error(e) from None
+    return [*overrides, f"preset={_auto_preset()}"] if preset == "auto" else overrides
+
+
+def _hydra_app(command: str, argv: list[str]) -> None:
+    """Runs `opgen <command>` as the hydra application it is, with hydra's own command line:
+    `--cfg job|hydra|all`, `--info`, `--help`, `--resolve`, `-m`, ... (hydra parses `argv`)."""
+    import logging
+
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    from opgen_jax.config import register_configs
+
+    register_configs()
+    # hydra sets up logging itself; a handler someone put on the root logger earlier (orbax's, on
+    # import) would print every line twice
+    logging.root.handlers.clear()
+
+    @hydra.main(config_path=str(CONFIG_DIR), config_name="config", version_base="1.3")
+    def _job(dcfg) -> None:
+        hc = HydraConfig.get()
+        task_overrides = list(hc.overrides.task)
+        if dcfg.preset_name == "auto":
+            cfg = compose_config(task_overrides)
+        else:
+            cfg = _to_library_config(dcfg)
+        if cfg.run_dir is None and hc.mode == RunMode.MULTIRUN:
+            cfg.run_dir = str(Path(hc.sweep.dir) / (hc.sweep.subdir or str(hc.job.num)))
+        COMMANDS[command][0](cfg)
+
+    saved = sys.argv
+    try:
+        sys.argv = [f"opgen {command}", *argv]
+        _job()
+    finally:
+        sys.argv = saved
+
+
+# hydra's application flags (`python my_app.py --help` of any hydra application): they reach hydra.
+_HYDRA_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--package", "-p", "--resolve", "--info", "-i",
+                "--run", "-r", "--shell-completion", "-sc", "--version")
+_HYDRA_FLAGS_WITH_VALUE = ("--cfg", "-c", "--package", "-p", "--info", "-i")
+_HYDRA_FLAGS_NO_JOB = ("--help", "-h", "--hydra-help", "--version", "--shell-completion", "-sc")
+
+
+def _is_hydra_flag(arg: str) -> bool:
+    return arg.split("=", 1)[0] in _HYDRA_FLAGS
+
+
+def _split_flags(args: list[str]) -> tuple[list[str], list[str]]:
+    """(hydra flags with their values, overrides) of a command line after the command."""
+    flags, overrides, i = [], [], 0
+    while i < len(args):
+        a = args[i]
+        if not _is_hydra_flag(a):
+            overrides.append(a)
+        else:
+            flags.append(a)
+            nxt = args[i + 1] if i + 1 < len(args) else None
+            # `--cfg job`, `--info defaults`, `--package x`: a value that is no override nor flag
+            if a in _HYDRA_FLAGS_WITH_VALUE and nxt is not None and "=" not in nxt and not nxt.startswith("-"):
+                flags.append(nxt)
+                i += 1
+        i += 1
+    return flags, overrides
+
+
+def multirun(command: str, overrides: list[str], flags: list[str] = ()) -> int:
     """`opgen <command> -m ...`: every job's config is composed and checked first, then hydra's
     launcher (basic, joblib, submitit, ray) runs the jobs, each into its own run directory."""
+    exclusive = [f for f in flags if f.split("=", 1)[0] in ("--cfg", "-c", "--info", "-i", "--run", "-r",
+                                                           "--shell-completion", "-sc")]
+    if exclusive:  # hydra's own rule, said in one line
+        raise ConfigError(f"-m and {exclusive[0]} do not go together (hydra takes one of --run, --multirun, --cfg, "
+                          "--info, --shell-completion); drop -m to see one job's config")
     jobs = expand_sweep(overrides)
     _validate_launcher(overrides)
     for job in jobs:  # fail before any work is done
         compose_config(job)
-    print(f"sweep: {len(jobs)} job(s) of `opgen {command}`")
-    import hydra
-    from hydra.core.hydra_config import HydraConfig
-    from omegaconf import OmegaConf
+    if not flags:
+        print(f"sweep: {len(jobs)} job(s) of `opgen {command}`")
+    _hydra_app(command, ["--multirun", *flags, *overrides, *sweep_naming(overrides)])
+    return 0
 
-    from opgen_jax.config import register_configs, to_library
 
-    register_configs()
+def hydra_flags(command: str, args: list[str]) -> int:
+    """`opgen <command> --cfg job ...` and hydra's other flags (`_HYDRA_FLAGS`), as hydra has them.
 
-    @hydra.main(config_path=str(CONFIG_DIR), config_name="config", version_base="1.3")
-    def _job(dcfg) -> None:
-        cfg = to_library(OmegaConf.to_object(dcfg))
-        if cfg.preset_name == "auto":
-            cfg = compose_config([*HydraConfig.get().overrides.task, f"preset={'paper' if _has_cuda() else 'cpu'}"])
-        if cfg.run_dir is None:
-            hc = HydraConfig.get()
-            cfg.run_dir = str(Path(hc.sweep.dir) / (hc.sweep.subdir or str(hc.job.num)))
-        COMMANDS[command][0](cfg)
-
-    argv = sys.argv
-    try:
-        sys.argv = [argv[0], "--multirun", *overrides, *sweep_naming(overrides)]
-        _job()
-    finally:
-        sys.argv = argv
+    The overrides among `args` are checked first (one-line errors, exit 2), and `preset=auto` is
+    resolved as a run resolves it, so that `--cfg job` prints the config the command would run.
+    """
+    flags, overrides = _split_flags(args)
+    if not any(f in _HYDRA_FLAGS_NO_JOB for f in flags):
+        overrides = _with_resolved_preset(overrides)
+        compose_config(overrides)
+    _hydra_app(command, [*overrides, *flags])  # flags last: `--info` takes an optional value
     return 0
 
 
@@ -311,10 +448,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if command not in COMMANDS:
             raise ConfigError(f"unknown command '{command}'; valid: {', '.join(COMMANDS)}")
+        if command not in ("bench", "table"):
+            overrides = canonical_overrides(overrides)
         if "-m" in overrides or "--multirun" in overrides:
             if command in ("bench", "table"):
                 raise ConfigError(f"opgen {command} takes no sweep (-m)")
-            return multirun(command, [o for o in overrides if o not in ("-m", "--multirun")])
+            flags, rest = _split_flags([o for o in overrides if o not in ("-m", "--multirun")])
+            return multirun(command, rest, flags)
+        if command not in ("bench", "table") and any(_is_hydra_flag(a) for a in overrides):
+            return hydra_flags(command, overrides)
         if command == "bench":
             return _cmd_bench(None, overrides)
         if command == "table":

@@ -1,4 +1,4 @@
-"""The root structured config: typed dataclasses that hydra composes (configs/ holds the groups).
+"""The root structured config: typed dataclasses that hydra composes (opgen_jax/configs/ holds the groups).
 
 Library functions take the per-module dataclasses; only the CLI and the pipeline see the root.
 OmegaConf validates overrides against these annotations.
@@ -14,6 +14,7 @@ from opgen_jax.augment.config import AugmentConfig
 from opgen_jax.collision.config import SDFConfig
 from opgen_jax.evaluate.config import EvalConfig
 from opgen_jax.generation.config import GenerationConfig
+from opgen_jax.methods import MethodSpec
 from opgen_jax.nerf.config import NerfConfig
 from opgen_jax.policy.config import PolicyConfig
 from opgen_jax.world.demonstrator import DemoConfig
@@ -59,15 +60,18 @@ class OpgenConfig:
 
     Attributes:
       task: the task.
-      method: the method of the paper's Table I: no_aug, op_pcd, spartn, op_gen, ub, ggmp.
+      method: the method of the paper's Table I: no_aug, op_pcd, spartn, op_gen, ub, ggmp (the
+        name; `method=<name>` also sets `method_spec` from configs/method/<name>.yaml).
+      method_spec: what the method does (`opgen_jax.methods.MethodSpec`).
       demo: how the scripted demonstration is recorded.
-      generator: novel views (the method picks the generator; `op_gen` takes
-        `generator.generator`, default `hull`).
+      generator: novel views. `generator=<name>` picks the generator (configs/generator/), which
+        op_gen and ggmp use; the other methods fix their own.
       nerf: the radiance field fitted to the views.
       mesh_resolution: marching-cubes grid for the collision mesh.
       sdf: the signed-distance grid of that mesh.
       atg: anchored trajectory generation (`atg.variant` for Table II).
-      augment: rendering and labelling (`augment.num_points` is K).
+      augment: rendering and labelling (`augment.num_points` is K, the number of anchored poses
+        and samples; `atg.num_points` follows it).
       policy: the diffusion policy.
       eval: closed-loop evaluation.
       ggmp: the GGMP baseline's pose search.
@@ -81,6 +85,7 @@ class OpgenConfig:
 
     task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
     method: str = "op_gen"
+    method_spec: MethodSpec = dataclasses.field(default_factory=MethodSpec)
     demo: DemoConfig = dataclasses.field(default_factory=DemoConfig)
     generator: GenerationConfig = dataclasses.field(default_factory=GenerationConfig)
     nerf: NerfConfig = dataclasses.field(default_factory=NerfConfig)

@@ -18,10 +18,9 @@ from opgen_jax.config import OpgenConfig
 from opgen_jax.errors import ConfigError
 from opgen_jax.evaluate.config import SIMULATORS, physics_backend
 from opgen_jax.io import atomic_path, write_json
+from opgen_jax.methods import AUGMENT_RENDERERS, MethodSpec, generator_name, validate_method
 
 __all__ = [
-    "METHODS",
-    "MethodSpec",
     "Pipeline",
     "RunDir",
     "config_key",
@@ -213,48 +212,10 @@ def stage_demo(cfg: OpgenConfig, run: RunDir):
     return demo
 
 
-# --- methods (paper Table I) -----------------------------------------------------------------
-
-@dataclasses.dataclass(frozen=True)
-class MethodSpec:
-    """What a method of Table I does with the demonstration.
-
-    Attributes:
-      generator: novel-view generator ("" = the config's `generator.generator`), None = no views.
-      renderer: what renders the augmented views: "field", "generator", "gt" or None (no ATG:
-        the demonstration's own frames are the dataset).
-      policy: whether a policy is trained (GGMP plans and executes open loop instead).
-    """
-
-    generator: str | None
-    renderer: str | None
-    policy: bool = True
-
-
-METHODS = {
-    "no_aug": MethodSpec(generator=None, renderer=None),
-    "op_pcd": MethodSpec(generator="pcd", renderer="generator"),
-    "spartn": MethodSpec(generator="partial", renderer="field"),
-    "op_gen": MethodSpec(generator="", renderer="field"),
-    "ub": MethodSpec(generator="scan", renderer="field"),
-    "ggmp": MethodSpec(generator="", renderer=None, policy=False),
-}
-
-
-AUGMENT_RENDERERS = ("field", "mesh", "gt", "generator")
-
-
-def method_spec(name: str) -> MethodSpec:
-    if name not in METHODS:
-        raise ConfigError(f"unknown method '{name}'; valid: {', '.join(METHODS)}")
-    return METHODS[name]
-
-
-def generator_name(cfg: OpgenConfig) -> str | None:
-    spec = method_spec(cfg.method)
-    if spec.generator is None:
-        return None
-    return spec.generator or cfg.generator.generator
+def method_spec(cfg: OpgenConfig) -> MethodSpec:
+    """The run's method spec (configs/method/<name>.yaml), checked."""
+    validate_method(cfg.method, cfg.method_spec)
+    return cfg.method_spec
 
 
 def _key(cfg: OpgenConfig, stage: str):
@@ -271,7 +232,7 @@ class Pipeline:
     def __init__(self, cfg: OpgenConfig, run: RunDir, *, log: Callable[[str], None] = print):
         self.cfg, self.run, self.log = cfg, run, log
         self.device = warp_device(cfg)
-        self.spec = method_spec(cfg.method)
+        self.spec = method_spec(cfg)
         if cfg.augment.renderer not in AUGMENT_RENDERERS:
             raise ConfigError(f"unknown augment.renderer '{cfg.augment.renderer}'; valid: {', '.join(AUGMENT_RENDERERS)}")
         if cfg.eval.simulator not in SIMULATORS:
@@ -282,16 +243,21 @@ class Pipeline:
         k_demo = config_key(k_task, cfg.demo)
         gen = generator_name(cfg)
         k_gen = config_key(k_demo, gen, cfg.generator if gen else None, cfg.nerf if gen else None, cfg.mesh_resolution)
-        k_atg = config_key(k_gen, cfg.sdf, cfg.atg, cfg.augment.num_points, cfg.task)
+        # K is augment.num_points; the ATG stage runs with it whatever atg.num_points says
+        k_atg = config_key(k_gen, cfg.sdf, self.atg_cfg(), cfg.task)
         k_data = config_key(k_atg, cfg.augment, self.spec)
         k_policy = config_key(k_data if not cfg.dataset else _file_key(cfg.dataset), cfg.policy)
         # the paper's simulator (eval.simulator=nerf): a field fitted to the full GT scan
         scan_cfg = dataclasses.replace(cfg.generator, generator="scan")
         k_sim = config_key(k_demo, scan_cfg, cfg.nerf)
-        k_eval = config_key(k_policy, cfg.eval, cfg.ggmp if cfg.method == "ggmp" else None,
+        k_eval = config_key(k_policy, cfg.eval, cfg.ggmp if not self.spec.policy else None,
                             k_sim if cfg.eval.simulator == "nerf" else None)
         self.keys = {"demo": k_demo, "generate": k_gen, "atg": k_atg, "dataset": k_data,
                      "policy": k_policy, "simfield": k_sim, "eval": k_eval}
+
+    def atg_cfg(self):
+        """The ATG options with K = `augment.num_points` (the one number of poses and samples)."""
+        return dataclasses.replace(self.cfg.atg, num_points=self.cfg.augment.num_points)
 
     # cached artefacts ----------------------------------------------------------------------
     @property
@@ -376,8 +342,7 @@ class Pipeline:
         sdf = bake_sdf(ptask.mesh, voxel_size=self.cfg.sdf.voxel_size, padding=self.cfg.sdf.padding,
                        device=self.device, sign=self.cfg.sdf.sign)
         handle = WarpMesh(ptask.mesh, device=self.device, sign=self.cfg.sdf.sign)
-        acfg = dataclasses.replace(self.cfg.atg, num_points=self.cfg.augment.num_points)
-        trajs, stats = generate_trajectories(_key(self.cfg, "atg"), ptask, sdf, handle, acfg, demo.T_eef_cam)
+        trajs, stats = generate_trajectories(_key(self.cfg, "atg"), ptask, sdf, handle, self.atg_cfg(), demo.T_eef_cam)
         stats = dict(stats)
         # the planner saw the generated mesh; what counts is the true object (issue 4)
         stats["collision_fraction_planning_mesh"] = stats.pop("collision_fraction")

@@ -16,7 +16,7 @@ PSNR_MIN = 28.0
 
 @pytest.mark.slow
 def test_oracle_field_reaches_28_db_at_smoke(tmp_path):
-    cfg = compose_config(["preset=smoke", "task=mug", "device=cpu", "generator.generator=oracle",
+    cfg = compose_config(["preset=smoke", "task=mug", "device=cpu", "generator=oracle",
                           "generator.metrics_renderer=nerf"])
     task = load_task(cfg)
     demo = record_demo(jax.random.PRNGKey(0), task, cfg.demo, device="cpu")

@@ -139,3 +139,76 @@ def test_main_allocates_gpu_memory_on_demand_unless_told(monkeypatch):
     monkeypatch.setenv("XLA_PYTHON_CLIENT_PREALLOCATE", "true")
     cli.main(["nonexistent-command"])
     assert os.environ["XLA_PYTHON_CLIENT_PREALLOCATE"] == "true"
+
+
+# --- config names people type (issue 20) ------------------------------------------------------
+
+def test_every_generator_is_a_config_group_option():
+    from opgen_jax.cli import CONFIG_DIR, compose_config
+    from opgen_jax.generation import generator_names
+
+    assert {p.stem for p in (CONFIG_DIR / "generator").glob("*.yaml")} == set(generator_names())
+    for name in generator_names():
+        cfg = compose_config(["preset=smoke", f"generator={name}"])
+        assert cfg.generator.generator == name and cfg.method_spec.generator == name  # op_gen uses it
+        assert compose_config(["preset=smoke", f"generator.generator={name}"]).method_spec.generator == name  # alias
+
+
+def test_methods_are_one_config_each():
+    from opgen_jax.cli import compose_config
+    from opgen_jax.methods import method_names
+
+    assert set(method_names()) == {"no_aug", "op_pcd", "spartn", "op_gen", "ub", "ggmp"}
+    specs = {m: compose_config(["preset=smoke", f"method={m}", "generator=oracle"]).method_spec for m in method_names()}
+    # paper Table I: which generator and renderer each method uses; only op_gen and ggmp follow generator=
+    assert {m: (s.generator, s.renderer, s.policy) for m, s in specs.items()} == {
+        "no_aug": (None, None, True), "op_pcd": ("pcd", "generator", True), "spartn": ("partial", "field", True),
+        "op_gen": ("oracle", "field", True), "ub": ("scan", "field", True), "ggmp": ("oracle", None, False)}
+
+
+def test_a_broken_method_spec_is_one_clear_error(tmp_path):
+    r = opgen("demo", "method_spec.renderer=field", "method_spec.generator=null", f"run_dir={tmp_path / 'r'}")
+    assert r.returncode == 2 and "needs a generator" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_num_points_is_one_number(tmp_path):
+    from opgen_jax.cli import compose_config
+    from opgen_jax.errors import ConfigError
+    from opgen_jax.pipeline import Pipeline, RunDir
+
+    a = compose_config(["preset=smoke", "device=cpu", "atg.num_points=123"])
+    b = compose_config(["preset=smoke", "device=cpu", "augment.num_points=123"])
+    assert (a.atg.num_points, a.augment.num_points) == (123, 123) == (b.atg.num_points, b.augment.num_points)
+    keys = [Pipeline(c, RunDir(tmp_path / n), log=lambda _: None).keys for c, n in ((a, "a"), (b, "b"))]
+    assert keys[0] == keys[1]  # the same K is the same stage, whichever key spelled it
+    ref = compose_config(["preset=smoke", "device=cpu"])
+    assert Pipeline(ref, RunDir(tmp_path / "c"), log=lambda _: None).keys["atg"] != keys[0]["atg"]
+    with pytest.raises(ConfigError, match="given twice"):
+        compose_config(["preset=smoke", "atg.num_points=5", "augment.num_points=6"])
+
+
+def test_hydra_cfg_job_prints_the_composed_config():
+    import yaml
+
+    r = opgen("run", "--cfg", "job", "preset=smoke", "generator=oracle", "atg.num_points=77")
+    assert r.returncode == 0, r.stderr[-2000:]
+    cfg = yaml.safe_load(r.stdout)
+    assert cfg["generator"]["generator"] == "oracle" and cfg["preset_name"] == "smoke"
+    assert cfg["augment"]["num_points"] == 77 and cfg["method"] == "op_gen"
+    r = opgen("run", "--cfg", "job", "--resolve", "-p", "method_spec")  # preset=auto resolved as a run would
+    assert r.returncode == 0 and yaml.safe_load(r.stdout) == {"generator": "hull", "renderer": "field", "policy": True}, r.stderr[-2000:]
+
+
+def test_hydra_help_and_info(tmp_path):
+    r = opgen("run", "--help")
+    assert r.returncode == 0 and "generator: external, hull, oracle, partial, pcd, scan" in r.stdout, r.stderr[-2000:]
+    assert "method: ggmp, no_aug, op_gen, op_pcd, spartn, ub" in r.stdout and "opgen <command>" in r.stdout
+    r = opgen("run", "--info", "preset=smoke")
+    assert r.returncode == 0 and "Config search path" in r.stdout, r.stderr[-2000:]
+    r = opgen("run", "--info", "defaults", "generator=scan")
+    assert r.returncode == 0 and "generator/scan" in r.stdout, r.stderr[-2000:]
+    assert not (tmp_path / "runs").exists()
+    r = opgen("run", "--cfg", "job", "task=teapot")  # overrides are checked: one line, exit 2
+    assert r.returncode == 2 and "task/teapot" in r.stderr and "Traceback" not in r.stderr
+    r = opgen("demo", "-m", "--cfg", "job", "task=mug,bin")
+    assert r.returncode == 2 and "-m and --cfg" in r.stderr and "Traceback" not in r.stderr

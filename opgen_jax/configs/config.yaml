@@ -1,11 +1,17 @@
 # opgen_jax root config. The schema (types, defaults) is opgen_jax/config.py:OpgenConfig;
-# groups below set values. `opgen <command> key=value ...` overrides anything here.
+# groups below set values. `opgen <command> group=name key=value ...` overrides anything here.
 defaults:
   - opgen_schema
   - task: mug
   - method: op_gen
+  - generator: hull
   - preset: auto
   - _self_
+
+# K, the number of anchored poses, is one number: augment.num_points. The ATG stage is asked for
+# exactly that many (an `atg.num_points=N` on the command line is taken as augment.num_points=N).
+atg:
+  num_points: ${augment.num_points}
 
 # Where hydra puts things: single runs write only to `run_dir`; a sweep (`opgen run -m ...`) puts
 # one run directory per job under runs/sweep-<time>/<the swept overrides> (cli.sweep_naming leaves
@@ -22,3 +28,13 @@ hydra:
     config:
       override_dirname:
         exclude_keys: [run_dir, device, hydra.launcher.n_jobs]
+  help:
+    app_name: opgen
+    header: |
+      opgen <command> [group=name] [key=value ...] [hydra flags]: one-shot imitation learning with
+      3D generative augmentation (OP-Gen). Commands: demo, generate, augment, train, eval, run,
+      bench, table (`opgen --help` says what each does).
+    footer: |
+      Examples: opgen run preset=smoke | opgen run method=ub task=bin | opgen run generator=oracle
+      Print the composed config: opgen run --cfg job [overrides]. Sweep: opgen run -m method=no_aug,op_gen
+      Keys and their meaning: opgen_jax/config.py and the config classes it imports.
