@@ -10,12 +10,16 @@ import os
 import sys
 from pathlib import Path
 
+from opgen_jax.compose import (
+    CONFIG_DIR,
+    canonical_overrides,
+    compose_config,
+    typed_config,
+    with_resolved_preset,
+)
 from opgen_jax.errors import ConfigError, OpgenError
 
-__all__ = ["main", "compose_config", "COMMANDS"]
-
-# the config groups ship inside the package (package data), so an installed opgen finds them
-CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+__all__ = ["main", "compose_config", "COMMANDS", "CONFIG_DIR"]
 
 
 def _pipeline(cfg):
@@ -141,101 +145,6 @@ COMMANDS = {
 }
 
 
-def _has_cuda() -> bool:
-    try:
-        import jax
-
-        return any(d.platform == "gpu" for d in jax.devices())
-    except RuntimeError:
-        return False
-
-
-# Keys spelled two ways on the command line: the alias is rewritten to the canonical key before
-# hydra sees it, so that `--cfg job`, the stage cache and the run agree. K, the number of anchored
-# poses and of samples, is `augment.num_points` (config.yaml makes `atg.num_points` follow it).
-KEY_ALIASES = {"atg.num_points": "augment.num_points"}
-
-
-def canonical_overrides(overrides: list[str]) -> list[str]:
-    """`overrides` with each alias key of `KEY_ALIASES` spelled canonically.
-
-    Raises:
-      ConfigError: an alias and its canonical key set to different values.
-    """
-    out, given = [], {}
-    for o in overrides:
-        key, eq, value = o.partition("=")
-        prefix = "+" if key.startswith("+") and not key.startswith("++") else ("++" if key.startswith("++") else "")
-        name = key[len(prefix):]
-        if eq and name in KEY_ALIASES:
-            name = KEY_ALIASES[name]
-            o = f"{prefix}{name}={value}"
-        if eq and name in KEY_ALIASES.values():
-            if name in given and given[name] != value:
-                raise ConfigError(f"{name} is given twice, as {given[name]} and {value} (atg.num_points is "
-                                  f"{KEY_ALIASES.get('atg.num_points')}: one number, K); set it once")
-            if name in given:
-                continue
-            given[name] = value
-        out.append(o)
-    return out
-
-
-def _to_library_config(dcfg):
-    """The composed hydra config as an `OpgenConfig`, its method checked."""
-    from omegaconf import OmegaConf
-
-    from opgen_jax.config import to_library
-    from opgen_jax.methods import validate_method
-
-    cfg = to_library(OmegaConf.to_object(dcfg))
-    validate_method(cfg.method, cfg.method_spec)
-    return cfg
-
-
-def _config_error(e: Exception) -> ConfigError:
-    text = str(e).split("Config search path")[0]
-    if e.__cause__ is not None:
-        text += f": {str(e.__cause__).splitlines()[0]}"
-    msg = [line.strip() for line in text.strip().splitlines() if line.strip()]
-    return ConfigError(" ".join(msg) + " (see opgen_jax/configs/ for the groups and opgen_jax/config.py for the keys)")
-
-
-def _auto_preset() -> str:
-    return "paper" if _has_cuda() else "cpu"
-
-
-def compose_config(overrides: list[str]):
-    """Composes opgen_jax/configs/ + overrides into a typed `OpgenConfig`.
-
-    `preset=auto` (the default) resolves to `paper` on a machine with a CUDA GPU, else `cpu`.
-
-    Raises:
-      ConfigError: an unknown group, option or value, or an inconsistent method.
-    """
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.errors import HydraException
-    from omegaconf.errors import OmegaConfBaseException
-
-    from opgen_jax.config import register_configs
-
-    if not CONFIG_DIR.is_dir():
-        raise ConfigError(f"config folder not found: {CONFIG_DIR} (a broken install: "
-                          "reinstall opgen_jax, e.g. pip install --force-reinstall .)")
-    overrides = canonical_overrides(overrides)
-    register_configs()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
-            cfg = compose(config_name="config", overrides=overrides)
-            if cfg.preset_name == "auto":
-                cfg = compose(config_name="config", overrides=[*overrides, f"preset={_auto_preset()}"])
-            return _to_library_config(cfg)
-    except (HydraException, OmegaConfBaseException, ValueError) as e:
-        raise _config_error(e) from None
-
-
 _LAUNCHER_PLUGINS = {
     "joblib": ("hydra_plugins.hydra_joblib_launcher", "hydra-joblib-launcher"),
     "submitit_slurm": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher"),
@@ -312,26 +221,6 @@ def _validate_launcher(overrides: list[str]) -> None:
                                   f"pip install {package} (or pip install -e '.[cluster]')")
 
 
-def _with_resolved_preset(overrides: list[str]) -> list[str]:
-    """`overrides` plus `preset=paper|cpu` where they leave the preset `auto` (ConfigError on a
-    bad override)."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.errors import HydraException
-    from omegaconf.errors import OmegaConfBaseException
-
-    from opgen_jax.config import register_configs
-
-    register_configs()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
-            preset = str(compose(config_name="config", overrides=overrides).preset_name)
-    except (HydraException, OmegaConfBaseException, ValueError) as e:
-        raise _config_error(e) from None
-    return [*overrides, f"preset={_auto_preset()}"] if preset == "auto" else overrides
-
-
 def _hydra_app(command: str, argv: list[str]) -> None:
     """Runs `opgen <command>` as the hydra application it is, with hydra's own command line:
     `--cfg job|hydra|all`, `--info`, `--help`, `--resolve`, `-m`, ... (hydra parses `argv`)."""
@@ -355,7 +244,7 @@ def _hydra_app(command: str, argv: list[str]) -> None:
         if dcfg.preset_name == "auto":
             cfg = compose_config(task_overrides)
         else:
-            cfg = _to_library_config(dcfg)
+            cfg = typed_config(dcfg)
         if cfg.run_dir is None and hc.mode == RunMode.MULTIRUN:
             cfg.run_dir = str(Path(hc.sweep.dir) / (hc.sweep.subdir or str(hc.job.num)))
         COMMANDS[command][0](cfg)
@@ -423,7 +312,7 @@ def hydra_flags(command: str, args: list[str]) -> int:
     """
     flags, overrides = _split_flags(args)
     if not any(f in _HYDRA_FLAGS_NO_JOB for f in flags):
-        overrides = _with_resolved_preset(overrides)
+        overrides = with_resolved_preset(overrides)
         compose_config(overrides)
     _hydra_app(command, [*overrides, *flags])  # flags last: `--info` takes an optional value
     return 0

@@ -19,7 +19,7 @@ from opgen_jax.nerf.config import NerfConfig
 from opgen_jax.policy.config import PolicyConfig
 from opgen_jax.world.demonstrator import DemoConfig
 
-__all__ = ["TaskConfig", "GGMPConfig", "OpgenConfig", "register_configs", "to_library"]
+__all__ = ["TaskConfig", "GGMPConfig", "OpgenConfig", "register_configs", "schema", "to_library"]
 
 
 @dataclasses.dataclass
@@ -101,6 +101,13 @@ class OpgenConfig:
     run_dir: str | None = None
     seed: int = 0
     device: str = "auto"
+
+
+def schema():
+    """The root schema as an OmegaConf node (typed, with the defaults), to merge configs onto."""
+    from omegaconf import OmegaConf
+
+    return OmegaConf.structured(_mirror(OpgenConfig))
 
 
 def register_configs() -> None:

@@ -1,15 +1,15 @@
-"""Stage orchestration: the run directory, the stages, their caching and timing."""
+"""Stage orchestration: which stages a run needs, in which order, each cached by what it depends on.
+
+The run folder and its cache are `opgen_jax.rundir`, the method table `opgen_jax.methods`, the
+shared renderers `opgen_jax.renderers`, stage bodies without state `opgen_jax.stages`.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-import datetime as _dt
-import hashlib
 import json
-import shutil
-import time
 import zlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,22 @@ from opgen_jax.errors import ConfigError
 from opgen_jax.evaluate.config import SIMULATORS, physics_backend
 from opgen_jax.io import atomic_path, write_json
 from opgen_jax.methods import AUGMENT_RENDERERS, MethodSpec, generator_name, validate_method
+from opgen_jax.renderers import (
+    field_mesh_renderer,
+    field_renderer,
+    gt_segmented_renderer,
+    make_simulator,
+    warp_device,
+)
+from opgen_jax.rundir import RunDir, config_key, load_task, resolve_run_dir, run_stage
+from opgen_jax.rundir import file_key as _file_key
+from opgen_jax.stages import (
+    dataset_contact_sheet,
+    fit_sim_field,
+    record_rollouts,
+    stage_demo,
+    true_collision_fraction,
+)
 
 __all__ = [
     "Pipeline",
@@ -30,186 +46,9 @@ __all__ = [
     "warp_device",
     "stage_demo",
     "load_task",
+    "gt_segmented_renderer",
+    "field_mesh_renderer",
 ]
-
-
-def warp_device(cfg: OpgenConfig) -> str:
-    """The warp device for `cfg.device` ("auto": cuda:0 when CUDA is available)."""
-    if cfg.device == "cpu":
-        return "cpu"
-    import warp as wp
-
-    wp.config.quiet = True
-    wp.init()
-    if cfg.device.startswith("cuda") or (cfg.device == "auto" and wp.is_cuda_available()):
-        return "cuda:0" if cfg.device in ("auto", "cuda") else cfg.device
-    return "cpu"
-
-
-def resolve_run_dir(cfg: OpgenConfig, method: str = "demo") -> Path:
-    if cfg.run_dir:
-        return Path(cfg.run_dir)
-    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    return Path("runs") / f"{cfg.task.name}-{method}-{stamp}"
-
-
-@dataclasses.dataclass
-class RunDir:
-    """A run directory (DESIGN.md §4) with per-stage timings."""
-
-    root: Path
-    timings: dict = dataclasses.field(default_factory=dict)
-
-    def __post_init__(self):
-        self.root = Path(self.root)
-        self.root.mkdir(parents=True, exist_ok=True)
-        f = self.root / "timings.json"
-        if f.exists():
-            self.timings = json.loads(f.read_text())
-
-    def folder(self, name: str) -> Path:
-        """`<run>/<name>/`, created."""
-        p = self.root / name
-        p.mkdir(parents=True, exist_ok=True)
-        return p
-
-    def path(self, *parts: str) -> Path:
-        p = self.root.joinpath(*parts)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        return p
-
-    def write_config(self, cfg: OpgenConfig) -> None:
-        from omegaconf import OmegaConf
-
-        with atomic_path(self.root / "config.yaml") as tmp:
-            tmp.write_text(OmegaConf.to_yaml(OmegaConf.structured(cfg)))
-
-    def record(self, stage: str, seconds: float) -> None:
-        self.timings[stage] = round(float(seconds), 3)
-        write_json(self.timings, self.root / "timings.json")
-
-    # --- stage cache -------------------------------------------------------------------------
-    def marker(self, stage: str) -> Path:
-        return self.root / ".stages" / f"{stage}.json"
-
-    def is_done(self, stage: str, key: str, outputs: Sequence[str]) -> bool:
-        """A stage is done when its marker holds `key` and all its outputs exist."""
-        m = self.marker(stage)
-        if not m.exists():
-            return False
-        try:
-            ok = json.loads(m.read_text()).get("key") == key
-        except json.JSONDecodeError:
-            return False
-        return ok and all((self.root / o).exists() for o in outputs)
-
-    def mark_done(self, stage: str, key: str, seconds: float) -> None:
-        """Written last, after every output of the stage is complete (each written atomically)."""
-        write_json({"key": key, "seconds": round(seconds, 3),
-                    "finished": _dt.datetime.now().isoformat(timespec="seconds")}, self.marker(stage))
-
-
-def config_key(*parts) -> str:
-    """A short stable hash of config dataclasses / values (the stage cache key)."""
-
-    def plain(x):
-        if dataclasses.is_dataclass(x):
-            return {f.name: plain(getattr(x, f.name)) for f in dataclasses.fields(x)}
-        if isinstance(x, (list, tuple)):
-            return [plain(v) for v in x]
-        if isinstance(x, dict):
-            return {str(k): plain(v) for k, v in sorted(x.items())}
-        if isinstance(x, np.ndarray):
-            return x.tolist()
-        return x
-
-    blob = json.dumps([plain(p) for p in parts], sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-def _remove_stale_temporaries(root: Path, outputs: Sequence[str]) -> None:
-    """Removes what a killed earlier attempt left half-written (`atomic_path` temporaries)."""
-    import shutil
-
-    for o in outputs:
-        target = root / o
-        for stale in target.parent.glob(f".{target.name}.*-*"):
-            if ".tmp-" in stale.name or ".old-" in stale.name:
-                shutil.rmtree(stale, ignore_errors=True) if stale.is_dir() else stale.unlink(missing_ok=True)
-
-
-def _recorded_key(path: Path) -> str | None:
-    try:
-        return json.loads(path.read_text()).get("key")
-    except (OSError, json.JSONDecodeError):
-        return None
-
-
-def run_stage(run: RunDir, stage: str, key: str, outputs: Sequence[str], fn: Callable[[], object],
-              *, log: Callable[[str], None] = print, resumable: Sequence[str] = ()) -> bool:
-    """Runs `fn` unless the cached output for `key` is complete; records its time.
-
-    Args:
-      resumable: folders holding the stage's partial state (training checkpoints): `fn` resumes
-        from them after a kill under the same key, and they are cleared first when the last
-        attempt or the finished stage had another key (a changed option trains afresh).
-
-    Returns:
-      True when the stage ran, False when it was reused.
-    """
-    if run.is_done(stage, key, outputs):
-        log(f"[{stage}] reusing {', '.join(outputs)} (cache key {key})")
-        return False
-    log(f"[{stage}] running")
-    _remove_stale_temporaries(run.root, outputs)
-    started = run.root / ".stages" / f"{stage}.started.json"
-    prev = _recorded_key(started) if started.exists() else _recorded_key(run.marker(stage))
-    if resumable and prev is not None and prev != key:
-        for r in resumable:
-            shutil.rmtree(run.root / r, ignore_errors=True)
-        log(f"[{stage}] cleared {', '.join(resumable)}: they belonged to another configuration")
-    write_json({"key": key}, started)
-    t0 = time.perf_counter()
-    fn()
-    dt = time.perf_counter() - t0
-    run.record(stage, dt)
-    run.mark_done(stage, key, dt)
-    log(f"[{stage}] done in {dt:.1f} s")
-    return True
-
-
-def load_task(cfg: OpgenConfig):
-    """The Task named by `cfg.task` (built-in or custom mesh)."""
-    from opgen_jax.world.tasks import get_task
-
-    return get_task(cfg.task.name, mesh_path=cfg.task.mesh, scale=cfg.task.scale, seed=cfg.seed)
-
-
-def stage_demo(cfg: OpgenConfig, run: RunDir):
-    """Records the scripted demonstration and writes `demo/demo.zarr` and `demo/contact_sheet.png`."""
-    import jax
-
-    from opgen_jax.demo import save_demo
-    from opgen_jax.report.images import contact_sheet, save_png
-    from opgen_jax.world.demonstrator import record_demo
-
-    t0 = time.perf_counter()
-    task = load_task(cfg)
-    demo = record_demo(jax.random.PRNGKey(cfg.seed), task, cfg.demo, device=warp_device(cfg))
-    save_demo(demo, run.path("demo", "demo.zarr"))
-    idx = np.unique(np.linspace(0, demo.num_frames - 1, 24).round().astype(int))
-    idx = np.unique(np.concatenate([idx, [demo.bottleneck_index]]))
-    labels, colours = [], []
-    for i in idx:
-        phase = "skill" if i >= demo.bottleneck_index else "motion"
-        labels.append(f"t={i / demo.fps:.2f}s {phase}\ng={demo.actions[i, 6]:.0f} grip={demo.gripper[i]:.0f}")
-        colours.append((255, 200, 80) if phase == "skill" else (255, 255, 255))
-    sheet = contact_sheet(demo.images[idx], labels, cols=8, scale=2, colours=colours,
-                          title=f"{task.name}: {demo.num_frames} frames at {demo.fps:.0f} Hz, "
-                                f"bottleneck at frame {demo.bottleneck_index}")
-    save_png(sheet, run.path("demo", "contact_sheet.png"))
-    run.record("demo", time.perf_counter() - t0)
-    return demo
 
 
 def method_spec(cfg: OpgenConfig) -> MethodSpec:
@@ -365,7 +204,7 @@ class Pipeline:
         run_stage(self.run, "dataset", self.keys["dataset"], ["dataset/dataset.zarr"], self._dataset, log=self.log)
 
     def render_fn(self, demo):
-        """The renderer of augmented views for this method (DESIGN.md §5).
+        """The renderer of augmented views for this method (docs/architecture.md §4).
 
         `augment.renderer`: "field" keeps the method's own renderer (the fitted field for spartn,
         op_gen and ub; the generator for op_pcd); "mesh" renders the field through its extracted,
@@ -380,13 +219,7 @@ class Pipeline:
         if renderer == "field":
             from opgen_jax import nerf
 
-            field = nerf.load_field(self.run.root / "nerf")
-
-            def render_field(cams):
-                rgb, _, _ = nerf.render(field, cams)
-                return nerf.to_uint8(rgb)
-
-            return render_field
+            return field_renderer(nerf.load_field(self.run.root / "nerf"))
         if renderer == "gt":
             return gt_segmented_renderer(self.task.mesh, self.device)
         if renderer == "generator":
@@ -409,7 +242,6 @@ class Pipeline:
     def _dataset(self) -> None:
         from opgen_jax.augment.stage import build_dataset
         from opgen_jax.demo import segment_object
-        from opgen_jax.report.images import contact_sheet, save_png
 
         demo = self.demo()
         common = dict(bottleneck=np.asarray(demo.bottleneck_pose), T_eef_cam=demo.T_eef_cam,
@@ -425,15 +257,7 @@ class Pipeline:
             with np.load(self.run.root / "atg" / "trajectories.npz") as z:
                 poses, ends = z["poses"], z["episode_ends"]
             summary = build_dataset(out, poses, ends, render_fn=self.render_fn(demo), attrs=attrs, **common)
-        from opgen_jax.augment.dataset import load_dataset
-
-        ds = load_dataset(out)
-        idx = np.linspace(0, len(ds.img) - 1, min(32, len(ds.img))).round().astype(int)
-        labels = [f"#{i} g={ds.action[i, 0, 6]:.0f}\nw={ds.weight[i]:.2f}" for i in idx]
-        save_png(contact_sheet(ds.img[idx], labels, cols=8, scale=2,
-                               title=f"{self.cfg.method}: {len(ds.img)} samples, "
-                                     f"{summary['near_fraction'] * 100:.1f}% near the bottleneck"),
-                 self.run.path("dataset", "contact_sheet.png"))
+        dataset_contact_sheet(self.run, self.cfg.method, summary)
         write_json(summary, self.run.path("dataset", "summary.json"))
 
     def dataset_path(self) -> Path:
@@ -487,7 +311,8 @@ class Pipeline:
             self.generate()  # GGMP plans on the generated model instead of learning a policy
         if self.cfg.eval.simulator == "nerf":
             self.sim_field()
-        run_stage(self.run, "eval", self.keys["eval"], ["eval/results.json"], self._evaluate, log=self.log)
+        run_stage(self.run, "eval", self.keys["eval"], ["eval/results.json", "eval/rollouts.npz"], self._evaluate,
+                  log=self.log)
         return json.loads((self.run.root / "eval" / "results.json").read_text())
 
     def sim_field(self):
@@ -500,49 +325,14 @@ class Pipeline:
         return nerf.load_field(self.run.root / "sim" / "nerf")
 
     def _sim_field(self) -> None:
-        import jax
-
-        from opgen_jax import nerf
-        from opgen_jax.demo import segment_object
-        from opgen_jax.generation import get_generator
-        from opgen_jax.generation.metrics import psnr
-        from opgen_jax.generation.stage import generation_inputs
-        from opgen_jax.geometry import Cameras
-
-        demo = self.demo()
         gcfg = dataclasses.replace(self.cfg.generator, generator="scan")
-        k_gen, k_fit = jax.random.split(_key(self.cfg, "simfield"))
-        _, inputs, queries, _, _ = generation_inputs(demo, gcfg)
-        views = get_generator("scan", gcfg, task=self.task, device=self.device).generate(inputs, queries, k_gen)
-        self.log(f"[simfield] fitting the simulator's field to {len(views)} ground-truth scan views")
-        field = nerf.fit(views, self.nerf_cfg(), k_fit)
-        # fidelity where it matters: the demo's own (segmented, ground-truth) frames
-        idx = np.linspace(0, len(demo.images) - 1, min(16, len(demo.images))).round().astype(int)
-        rgb, _, _ = nerf.render(field, Cameras(poses=np.asarray(demo.cam_poses[idx], np.float32),
-                                                intrinsics=demo.intrinsics))
-        ref = segment_object(demo.images[idx], demo.masks[idx])
-        pooled = float(psnr(nerf.to_uint8(rgb).reshape(1, -1), ref.reshape(1, -1))[0])  # over all frames
-        nerf.save_field(field, self.run.path("sim", "nerf"))
-        write_json({"n_views": len(views), "psnr_demo_frames": pooled, "n_frames": len(idx)},
-                   self.run.path("sim", "metrics.json"))
+        fit_sim_field(self.run, self.demo(), self.task, gcfg, self.nerf_cfg(), _key(self.cfg, "simfield"),
+                      device=self.device, log=self.log)
 
     def simulator(self, demo):
         """The visual simulator named by `eval.simulator`: "gt" (warp, the true mesh) or "nerf"."""
-        from opgen_jax.evaluate import Simulator
-
-        if self.cfg.eval.simulator == "nerf":
-            from opgen_jax import nerf
-
-            field = self.sim_field()
-
-            def render_field(cams):
-                rgb, _, alpha = nerf.render(field, cams)
-                return np.asarray(nerf.to_uint8(rgb)), np.asarray(alpha) > 0.5
-
-            return Simulator.from_render_fn(render_field, demo.T_eef_cam, demo.intrinsics, mesh=self.task.mesh,
-                                            name="nerf")
-        return Simulator.from_render_fn(gt_segmented_renderer(self.task.mesh, self.device, with_masks=True),
-                                        demo.T_eef_cam, demo.intrinsics, mesh=self.task.mesh, name="gt")
+        field = self.sim_field() if self.cfg.eval.simulator == "nerf" else None
+        return make_simulator(self.cfg.eval.simulator, self.task, demo, self.device, field=field)
 
     def _evaluate(self) -> None:
         from opgen_jax.evaluate import evaluate_policy
@@ -556,8 +346,13 @@ class Pipeline:
             policy_fn = policy.act
         else:
             policy_fn = self.ggmp_policy(demo)
-        res = evaluate_policy(policy_fn, self.task, self.cfg.eval, _key(self.cfg, "eval"), simulator=sim,
-                              T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics)
+        # every step's pose is kept (no effect on the rollouts) for the recorded rollouts below
+        ecfg = dataclasses.replace(self.cfg.eval, record_trajectory=True)
+        rollouts: dict = {}
+        res = evaluate_policy(policy_fn, self.task, ecfg, _key(self.cfg, "eval"), simulator=sim,
+                              T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics, rollouts=rollouts)
+        # what the report's videos show, so that it needs no simulator of its own
+        record_rollouts(self.run.artefact("rollouts"), rollouts, sim, self.task.bottleneck)
         out = {"task": self.cfg.task.name, "method": self.cfg.method, "generator": generator_name(self.cfg),
                "variant": self.cfg.atg.variant, "seed": self.cfg.seed, **res,
                "timings": {**(res.get("timings") or {}), "stages": dict(self.run.timings)}}
@@ -569,69 +364,10 @@ class Pipeline:
         from opgen_jax import nerf
         from opgen_jax.evaluate.ggmp import make_ggmp_policy
 
-        field = nerf.load_field(self.run.root / "nerf")
         g = self.cfg.ggmp
-
-        def render_model(cams):
-            rgb, _, _ = nerf.render(field, cams)
-            return nerf.to_uint8(rgb)
-
-        return make_ggmp_policy(render_model, self.mesh(), np.asarray(demo.bottleneck_pose),
+        return make_ggmp_policy(field_renderer(nerf.load_field(self.run.root / "nerf")), self.mesh(), np.asarray(demo.bottleneck_pose),
                                 np.asarray(demo.object_center), demo.T_eef_cam, demo.intrinsics,
                                 self.task.workspace, self.cfg.atg, _key(self.cfg, "ggmp"), device=self.device,
                                 max_steps=self.cfg.eval.max_steps, sdf_cfg=self.cfg.sdf,
                                 n_candidates=g.n_candidates, refine_iters=g.refine_iters, n_local=g.n_local,
                                 n_rescale=min(g.n_rescale, g.n_candidates))
-
-
-def _file_key(path: str) -> str:
-    """Cache key of a user's dataset: its path, size and modification time."""
-    p = Path(path)
-    if not p.exists():
-        return f"missing:{p}"
-    files = [p] if p.is_file() else sorted(q for q in p.rglob("*") if q.is_file())
-    return config_key(str(p.resolve()), [(str(f.relative_to(p)) if f != p else "", f.stat().st_size,
-                                          f.stat().st_mtime_ns) for f in files])
-
-
-def gt_segmented_renderer(mesh, device, *, with_masks: bool = False, unlit: bool = False):
-    """The ground-truth renderer, the object segmented onto the constant background.
-
-    `unlit`: colours as stored (ambient 1, no shadows), for meshes whose colours already hold the
-    shading, such as a field's radiance-coloured mesh.
-    """
-    from opgen_jax.demo import SEGMENT_BACKGROUND, segment_object
-    from opgen_jax.world.render import build_scene, render, render_devices, render_segmented_split
-
-    scene = build_scene(mesh, device=device)
-    light = dict(ambient=1.0, shadows=False) if unlit else {}
-    # The dataset's images are spread over every GPU of the host (one scene copy per card).
-    copies = [scene] if with_masks else [scene] + [build_scene(mesh, device=d) for d in render_devices(device)[1:]]
-
-    def fn(cams):
-        if not with_masks:  # composed on the device; only the images come back (the dataset's path)
-            return render_segmented_split(copies, cams, fill=SEGMENT_BACKGROUND, **light)
-        out = render(scene, cams, **light)
-        return segment_object(out.rgb, out.mask, SEGMENT_BACKGROUND), out.mask
-
-    return fn
-
-
-def field_mesh_renderer(mesh, device):
-    """Renders a radiance field's extracted, radiance-coloured mesh as the field would look:
-    unlit, the object segmented onto the constant background like the field's own renders."""
-    return gt_segmented_renderer(mesh, device, unlit=True)
-
-
-def true_collision_fraction(mesh, eef_poses: np.ndarray, *, device: str, margin: float = 0.0) -> float:
-    """Share of poses at which any EEF sphere penetrates the TRUE object (exact warp query)."""
-    import jax.numpy as jnp
-
-    from opgen_jax.collision import WarpMesh, eef_sphere_centres, eef_spheres, query_sdf
-
-    spheres = eef_spheres()
-    handle = WarpMesh(mesh, device=device)
-    centres = np.asarray(eef_sphere_centres(jnp.asarray(eef_poses, jnp.float32), spheres))  # (K, S, 3)
-    d = np.asarray(query_sdf(centres.reshape(-1, 3), handle, impl="warp")).reshape(centres.shape[:-1])
-    clear = d - np.asarray(spheres.radii)[None]
-    return float(np.mean(np.any(clear < -margin, axis=-1)))

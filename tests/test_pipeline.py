@@ -33,7 +33,7 @@ OUTPUTS = [
     "config.yaml", "timings.json", "demo/demo.zarr", "demo/contact_sheet.png", "generation/views.npz",
     "generation/metrics.json", "nerf", "mesh/object.obj", "atg/trajectories.npz", "atg/stats.json",
     "atg/trajectories.png", "dataset/dataset.zarr", "dataset/contact_sheet.png", "policy/metrics.json",
-    "eval/results.json", "report/report.md",
+    "eval/results.json", "eval/rollouts.npz", "report/report.md",
 ]
 
 
@@ -75,6 +75,32 @@ def test_run_writes_every_output(reference):
     assert ds.img.shape == (96, 64, 64, 3) and ds.action.shape == (96, 4, 7)
     assert "success [95% CI]" in out and "policy training" in out  # the final tables
     assert not list(run.rglob(".*tmp-*"))
+
+
+def test_recorded_rollouts_are_the_evaluated_ones(reference):
+    """eval/rollouts.npz holds the evaluation's own rollouts (not re-run ones), and the run report's
+    videos are made of them."""
+    from opgen_jax.report.video import read_video_frames
+    from opgen_jax.rundir import open_run
+
+    root, _, _ = reference
+    run = open_run(root)
+    rec = run.rollouts()
+    for which in ("narrow", "omni"):
+        per = run.results[which]["per_rollout"]
+        r = rec[which]
+        assert len(r["steps"]) == 2
+        np.testing.assert_array_equal(r["steps"], per["steps"][:2])
+        np.testing.assert_array_equal(r["success"], per["success"][:2])
+        last = r["distance"][np.arange(2), r["steps"]]
+        np.testing.assert_allclose(last, per["distance"][:2], rtol=1e-4, atol=1e-6)
+        # the frames are the run's simulator's views of the recorded poses
+        i, t = 0, int(r["steps"][0])
+        np.testing.assert_array_equal(r["frames"][i, t], run.simulator.observe(r["poses"][i, t:t + 1]).images[0])
+    videos = sorted((root / "report" / "videos").glob("*.mp4"))
+    assert [v.name for v in videos] == [f"run_{w}_{i}.mp4" for w in ("narrow", "omni") for i in range(2)]
+    assert len(read_video_frames(videos[0])) == int(rec["narrow"]["steps"][0]) + 1 + 10  # + 1 s held at 10 fps
+    assert "## Rollout videos" in (root / "report" / "report.md").read_text()
 
 
 def test_rerun_reuses_everything(reference):

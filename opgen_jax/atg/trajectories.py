@@ -49,7 +49,7 @@ __all__ = [
 
 
 class VariantSpec(NamedTuple):
-    """One row of DESIGN.md §5's table, as data.
+    """One row of the variants table (docs/architecture.md §3), as data.
 
     Attributes:
       plan: collision-free planner (else straight lines).

@@ -10,7 +10,7 @@ __all__ = ["action_chunks", "gripper_labels", "oversampling_weights"]
 
 
 def gripper_labels(eef_poses: np.ndarray, bottleneck: np.ndarray, radius: float = 0.01) -> np.ndarray:
-    """`(K,)` 1.0 where the EEF lies within `radius` of the bottleneck position (DESIGN.md §2)."""
+    """`(K,)` 1.0 where the EEF lies within `radius` of the bottleneck position (docs/architecture.md §1)."""
     d = np.linalg.norm(np.asarray(eef_poses)[:, 4:7] - np.asarray(bottleneck)[None, 4:7], axis=-1)
     return (d < radius).astype(np.float32)
 

@@ -54,7 +54,7 @@ def build_dataset(
     attrs: dict | None = None,
     progress: bool = True,
 ) -> dict:
-    """Renders and labels trajectories into a diffusion_policy-layout dataset (DESIGN.md §4).
+    """Renders and labels trajectories into a diffusion_policy-layout dataset (docs/architecture.md §2).
 
     Args:
       out_path: the `dataset.zarr` to write (atomically).

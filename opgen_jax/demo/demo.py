@@ -12,7 +12,7 @@ from opgen_jax.geometry import Intrinsics, compose_pose6, relative, se3_to_pose6
 
 __all__ = ["Demo", "segment_bottleneck", "label_actions", "compose_actions", "segment_object", "GRIPPER_RADIUS", "SEGMENT_BACKGROUND"]
 
-# DESIGN.md §2: the gripper label is 1 ("close / execute the skill") within 1 cm of the bottleneck.
+# docs/architecture.md §1: the gripper label is 1 ("close / execute the skill") within 1 cm of the bottleneck.
 GRIPPER_RADIUS = 0.01
 # The policy sees the target object alone on a constant background, as the paper's XMem
 # segmentation gives it (§III-B), in training and at test time alike.
@@ -21,7 +21,7 @@ SEGMENT_BACKGROUND = (0, 0, 0)
 
 @struct.dataclass
 class Demo:
-    """One demonstration, T frames at `fps` (DESIGN.md §4).
+    """One demonstration, T frames at `fps` (layout on disk: docs/extending.md, "Bring your own demonstration").
 
     Attributes:
       images: `(T, H, W, 3)` uint8 wrist-camera RGB.
@@ -85,7 +85,7 @@ def segment_bottleneck(eef_poses: np.ndarray, object_center: np.ndarray, thresho
 
 
 def label_actions(eef_poses: np.ndarray, gripper: np.ndarray) -> np.ndarray:
-    """Actions `a_t = [pose6(E_t^-1 E_{t+1}), g_t]`, computed in float64 (DESIGN.md §2).
+    """Actions `a_t = [pose6(E_t^-1 E_{t+1}), g_t]`, computed in float64 (docs/architecture.md §1).
 
     Args:
       eef_poses: `(T, 7)` wxyz_xyz.

@@ -67,7 +67,7 @@ def physics_backend(cfg: PhysicsConfig) -> str:
 
 @dataclasses.dataclass
 class EvalConfig:
-    """Closed-loop evaluation in the visual simulator (paper §IV; DESIGN.md §5).
+    """Closed-loop evaluation in the visual simulator (paper §IV; docs/architecture.md §5).
 
     Paper scale: 100 starts per set (the paper used 10). Smoke-sized values: `n_starts=8`,
     `max_steps=60`, `physics.hold_s=1.0`.

@@ -69,6 +69,7 @@ def evaluate_policy(
     simulator: Simulator | None = None,
     T_eef_cam: np.ndarray | None = None,
     intrinsics: Intrinsics | None = None,
+    rollouts: dict | None = None,
 ) -> dict:
     """Evaluates a policy from the Narrow and Omni start sets (paper §IV, Table I).
 
@@ -81,6 +82,8 @@ def evaluate_policy(
         `cfg.simulator="nerf"` pass `Simulator.from_render_fn(field_render_fn, ...)`.
       T_eef_cam: `(7,)` calibration for the default simulator (default `default_T_eef_cam()`).
       intrinsics: wrist intrinsics for the default simulator (default 64x64, 70° FOV).
+      rollouts: a dict that receives each start set's `RolloutResult` by name (with the poses
+        of every step where `cfg.record_trajectory`), for the run's videos and figures.
 
     Returns:
       JSON-ready dict: `{simulator, narrow: {...}, omni: {...}, timings: {...}}`; each set has
@@ -116,6 +119,8 @@ def evaluate_policy(
         key, k_set = jax.random.split(key)
         t0 = time.perf_counter()
         res = run_start_set(policy_fn, task, cfg, which, k_set, simulator=simulator, collision=collision)
+        if rollouts is not None:
+            rollouts[which] = res
         t_roll = time.perf_counter() - t0
         physical = None
         t_phys = 0.0

@@ -104,7 +104,7 @@ def _advance_one(E, actions, steps, done, max_steps, threshold):
     """Executes up to `A` actions of one rollout kinematically; stops at close or at the step limit.
 
     A close command (gripper > threshold) ends the rollout at the CURRENT pose: the action label
-    g_i refers to pose E_i (DESIGN.md §2), so its motion part is not executed.
+    g_i refers to pose E_i (docs/architecture.md §1), so its motion part is not executed.
     """
 
     def step(carry, a):

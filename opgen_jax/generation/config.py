@@ -1,4 +1,4 @@
-"""Typed configs of the novel-view generation stage and its six generators (DESIGN.md §5).
+"""Typed configs of the novel-view generation stage and its six generators (docs/architecture.md §5).
 
 Defaults are the paper's scale (5 inputs, 100 spiral queries, a ~600-view scan). Smoke-sized
 values (CI, a laptop CPU): `GenerationConfig(n_queries=24, scan=ScanConfig(n_rings=3, per_ring=16),

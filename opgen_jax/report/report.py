@@ -20,6 +20,7 @@ from opgen_jax.report.tables import (
     timings_table,
     total_table,
 )
+from opgen_jax.rundir import ARTEFACTS
 
 __all__ = ["write_run_report", "write_table_report", "collect_results", "scan_runs", "collection_seconds",
            "GRID_GENERATORS", "SCAN_VIEWS_PER_S", "grid_viewpoints"]
@@ -38,13 +39,26 @@ def _rel(p: Path, root: Path) -> str:
     return os.path.relpath(p, root)
 
 
-def write_run_report(run_dir: str | os.PathLike) -> Path:
+def write_run_report(run_dir: str | os.PathLike, *, videos: int = 2) -> Path:
     """Writes `<run>/report/report.md`: timings, success table, generation metrics, pictures, and
-    links to any rollout videos under `<run>/report/videos/`."""
+    links to the rollout videos under `<run>/report/videos/`.
+
+    Args:
+      run_dir: the run folder.
+      videos: videos per start set made from the rollouts the evaluation recorded
+        (eval/rollouts.npz), where there are any; 0 for none (existing videos are still linked).
+    """
     root = Path(run_dir)
     out = root / "report" / "report.md"
     out.parent.mkdir(parents=True, exist_ok=True)
     lines = [f"# Run report: {root.name}", ""]
+    if videos > 0 and (root / ARTEFACTS["rollouts"]).exists():
+        from opgen_jax.report.video import rollout_videos
+
+        try:
+            rollout_videos(root, root / ARTEFACTS["videos"], n_rollouts=videos, which=SETS)
+        except Exception as e:  # a video never sinks the report
+            lines += [f"(rollout videos not made: {type(e).__name__}: {e})", ""]
     cfg = root / "config.yaml"
     res_path = root / "eval" / "results.json"
     if res_path.exists():
@@ -81,9 +95,9 @@ def write_run_report(run_dir: str | os.PathLike) -> Path:
                        ("Augmented samples", "dataset/contact_sheet.png"), ("Rendering grid", "generation/grid.png")):
         if (root / pic).exists():
             lines += [f"## {title}", "", f"![{title}]({_rel(root / pic, out.parent)})", ""]
-    videos = sorted((root / "report" / "videos").glob("*.mp4"))
-    if videos:
-        lines += ["## Rollout videos", ""] + [f"- [{v.name}]({_rel(v, out.parent)})" for v in videos] + [""]
+    made = sorted((root / ARTEFACTS["videos"]).glob("*.mp4"))
+    if made:
+        lines += ["## Rollout videos", ""] + [f"- [{v.name}]({_rel(v, out.parent)})" for v in made] + [""]
     if cfg.exists():
         lines += ["## Config", "", "```yaml", cfg.read_text().rstrip(), "```", ""]
     with atomic_path(out) as tmp:
@@ -181,7 +195,7 @@ def scan_runs(runs_dir: str | os.PathLike) -> tuple[list[dict], list[tuple[str, 
 
 def _demo_seconds(run: Path) -> float | None:
     """Robot time of the demonstration: frames / fps, from `demo/demo.zarr`."""
-    p = run / "demo" / "demo.zarr"
+    p = run / ARTEFACTS["demo"]
     if not p.exists():
         return None
     try:
@@ -196,14 +210,14 @@ def _demo_seconds(run: Path) -> float | None:
 
 def _scan_views(run: Path) -> int | None:
     """Views of the UB's full scan: `generation/views.npz`, else the config's scan size."""
-    p = run / "generation" / "views.npz"
+    p = run / ARTEFACTS["views"]
     try:
         if p.exists():
             with np.load(p, allow_pickle=False) as z:
                 return int(z["poses"].shape[0])
-        from omegaconf import OmegaConf
+        from opgen_jax.rundir import load_config
 
-        scan = OmegaConf.load(run / "config.yaml").generator.scan
+        scan = load_config(run).generator.scan
         return int(scan.n_rings) * int(scan.per_ring)
     except Exception:
         return None
@@ -274,10 +288,11 @@ def _rendering_grid(task: str, runs: list[dict], path: Path) -> Path | None:
     nearest in direction; the GT row renders the true object there. All rows are segmented by
     their masks.
     """
-    from opgen_jax.demo import load_demo, segment_object
+    from opgen_jax.demo import segment_object
     from opgen_jax.generation import load_views
     from opgen_jax.generation.protocol import nearest_views
     from opgen_jax.report.figures import rendering_grid
+    from opgen_jax.rundir import open_run
 
     by_gen: dict = {}
     for r in runs:
@@ -287,22 +302,16 @@ def _rendering_grid(task: str, runs: list[dict], path: Path) -> Path | None:
     gens = [g for g in GRID_GENERATORS if g in by_gen] + sorted(g for g in by_gen if g not in GRID_GENERATORS)
     if not gens:
         return None
-    ref = by_gen[gens[0]]["path"]
-    demo = load_demo(ref / "demo" / "demo.zarr")
+    ref = open_run(by_gen[gens[0]]["path"])
+    demo = ref.demo
     c = np.asarray(demo.object_center, np.float64)
     targets = grid_viewpoints(demo)
     rows = {}
-    try:
-        from omegaconf import OmegaConf
+    try:  # the true object as the run's stages built it, through the renderer they share
+        from opgen_jax.renderers import gt_segmented_renderer
 
-        from opgen_jax.world.render import build_scene, render
-        from opgen_jax.world.tasks import get_task
-
-        cfg = OmegaConf.to_container(OmegaConf.load(ref / "config.yaml"), resolve=True)
-        t = cfg["task"]
-        mesh = get_task(t["name"], mesh_path=t.get("mesh"), scale=t.get("scale"), seed=int(cfg.get("seed", 0))).mesh
-        out = render(build_scene(mesh, device="cpu" if cfg.get("device") == "cpu" else None), targets)
-        rows["GT"] = segment_object(np.asarray(out.rgb), np.asarray(out.mask))
+        images, _ = gt_segmented_renderer(ref.task.mesh, ref.device, with_masks=True)(targets)
+        rows["GT"] = np.asarray(images)
     except Exception:  # no GT row is better than no grid (e.g. a custom mesh that moved)
         pass
     for g in gens:
@@ -331,7 +340,7 @@ def write_table_report(
       runs_dir: a folder of run directories (a sweep's output; nested folders are searched).
       figures: draw the SSIM-vs-success scatter and the rendering grids (PNG, `<runs_dir>/report/`).
       videos: at most this many runs (OP-Gen first, then UB, then the others) get rollout videos,
-        re-run in the GT simulator from their policy; 0 for none.
+        of the rollouts their evaluation recorded (eval/rollouts.npz); 0 for none.
       rollouts_per_video: rollouts (one MP4 each) per chosen run and start set.
       video_sets: start sets of the videos.
 
@@ -400,7 +409,7 @@ def write_table_report(
         from opgen_jax.report.video import rollout_videos
 
         prio = {m: i for i, m in enumerate(("op_gen", "ub") + tuple(m for m in METHOD_ORDER if m not in ("op_gen", "ub")))}
-        cands = sorted((r for r in runs if (r["path"] / "policy").exists()),
+        cands = sorted((r for r in runs if (r["path"] / ARTEFACTS["rollouts"]).exists()),
                        key=lambda r: (prio.get(r["results"]["method"], 99), r["name"]))
         made = []
         for r in cands[:videos]:
@@ -410,8 +419,8 @@ def write_table_report(
             except Exception as e:
                 notes.append(f"videos of {r['name']} not made: {type(e).__name__}: {e}")
         if made:
-            lines += ["## Rollout videos", "", "Re-run in the GT simulator from the run's policy; frames "
-                      "labelled with the step and the to-go distance.", ""]
+            lines += ["## Rollout videos", "", "Rollouts of the runs' evaluations, in their simulators, as "
+                      "recorded (eval/rollouts.npz); frames labelled with the step and the to-go distance.", ""]
             lines += [f"- {n}: [{v.name}]({_rel(v, root)})" for n, v in made] + [""]
     if skipped:
         lines += ["## Skipped runs", "", markdown_table(("run", "reason"), skipped, align="ll"), ""]

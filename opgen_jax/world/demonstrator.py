@@ -129,7 +129,7 @@ def scripted_eef_poses(key: jax.Array, task: Task, cfg: DemoConfig, T_eef_cam: n
     # physical gripper state: as at the bottleneck during the approach (closed when carrying trash)
     skill_grip = np.asarray(task.skill.gripper, np.float32)
     state = np.concatenate([np.full(n - 1, skill_grip[0], np.float32), skill_grip])
-    # action label g_t (DESIGN.md §2): 1 within 1 cm of the bottleneck, and throughout the skill
+    # action label g_t (docs/architecture.md §1): 1 within 1 cm of the bottleneck, and throughout the skill
     d_goal = np.linalg.norm(motion[:-1, 4:7] - p3, axis=-1)
     label = np.concatenate([(d_goal < GRIPPER_RADIUS).astype(np.float32), np.ones(len(skill_poses), np.float32)])
     q = poses[:, :4] / np.linalg.norm(poses[:, :4], axis=-1, keepdims=True)

@@ -1,6 +1,6 @@
 """The Task: what one demonstration is about (object assets, bottleneck, skill, workspace).
 
-Frames (DESIGN.md §2): world metres, z up, table top at z = 0, the target object's centre near the
+Frames (docs/architecture.md §1): world metres, z up, table top at z = 0, the target object's centre near the
 origin. The end-effector (EEF) frame has its origin at the tool centre point between the fingertips,
 +z along the approach direction (wrist -> fingers) and +y along the finger-opening direction; the
 wrist camera sits behind the TCP and looks along +z (see `default_T_eef_cam`).

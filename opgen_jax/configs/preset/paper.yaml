@@ -1,6 +1,6 @@
 # @package _global_
 # paper: the paper's scale for one GPU (K = 20000, 100k policy steps, 100 rollouts per start set;
-# the paper used 10). DESIGN.md §7: about 15 minutes on one H100 for demo -> report.
+# the paper used 10). docs/performance.md: about 10 minutes on one H100 for demo -> report.
 preset_name: paper
 augment:
   num_points: 20000
