@@ -9,12 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from opgen_jax.errors import ConfigError
-
-if TYPE_CHECKING:  # the root config imports this module for MethodSpec
-    from opgen_jax.config import OpgenConfig
 
 __all__ = ["MethodSpec", "AUGMENT_RENDERERS", "METHOD_RENDERERS", "method_names", "generator_name",
            "validate_method"]
@@ -69,6 +65,10 @@ def validate_method(name: str, spec: MethodSpec) -> None:
                           "geometry, so it needs method_spec.generator")
 
 
-def generator_name(cfg: OpgenConfig) -> str | None:
-    """The generator the run's method uses, or None (no generated views)."""
+def generator_name(cfg) -> str | None:
+    """The generator the run's method uses, or None (no generated views).
+
+    Args:
+      cfg: the root config (`opgen_jax.config.OpgenConfig`, which imports this module).
+    """
     return cfg.method_spec.generator
