@@ -9,13 +9,20 @@ from pathlib import Path
 import numpy as np
 
 from opgen_jax.io import atomic_path
+from opgen_jax.report.runs import (
+    SCAN_VIEWS_PER_S,
+    collect_results,
+    collection_seconds,
+    demo_stage_seconds,
+    mean_by_column,
+    scan_runs,
+)
 from opgen_jax.report.tables import (
     METHOD_ORDER,
     SETS,
     markdown_table,
     results_table,
     table1,
-    table1_column,
     table2,
     timings_table,
     total_table,
@@ -25,9 +32,6 @@ from opgen_jax.rundir import ARTEFACTS
 __all__ = ["write_run_report", "write_table_report", "collect_results", "scan_runs", "collection_seconds",
            "GRID_GENERATORS", "SCAN_VIEWS_PER_S", "grid_viewpoints"]
 
-# The Upper Bound's extra data: a full scan. The paper gives 90 s of data collection for UB against
-# 10 s for a demonstration (Table I), i.e. ~80 s for a ~600-view scan: ~7.5 views per second.
-SCAN_VIEWS_PER_S = 7.5
 # Rows of the rendering grid (paper Fig. 5), by generator, with the method they stand for.
 # (Short: rendering_grid's name column is 90 px wide.)
 GRID_GENERATORS = {"scan": "UB", "hull": "OP-Gen", "partial": "SPARTN", "pcd": "OP-PCD"}
@@ -103,163 +107,6 @@ def write_run_report(run_dir: str | os.PathLike, *, videos: int = 2) -> Path:
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(lines))
     return out
-
-
-def collect_results(runs_dir: str | os.PathLike) -> list[dict]:
-    """Every readable, valid `eval/results.json` below `runs_dir` (see `scan_runs` for the rest)."""
-    return [r["results"] for r in scan_runs(runs_dir)[0]]
-
-
-def _validate(res) -> str | None:
-    """Why `res` cannot enter the tables, or None."""
-    if not isinstance(res, dict):
-        return f"results.json holds a {type(res).__name__}, not an object"
-    for k in ("task", "method"):
-        if not isinstance(res.get(k), str):
-            return f"results.json has no string field '{k}'"
-    if not any(res.get(w) for w in SETS):
-        return "results.json has neither 'narrow' nor 'omni'"
-    for w in SETS:
-        s = res.get(w)
-        if s is None:
-            continue
-        if not isinstance(s, dict):
-            return f"'{w}' is not an object"
-        n, k = s.get("n"), s.get("successes")
-        if not (isinstance(n, int) and isinstance(k, int)) or isinstance(n, bool) or isinstance(k, bool):
-            return f"'{w}' needs integer 'n' and 'successes', got n={n!r}, successes={k!r}"
-        if not 0 <= k <= n:
-            return f"'{w}' has successes={k} outside [0, n={n}]"
-    return None
-
-
-def _run_dirs(root: Path) -> set[Path]:
-    """Folders below `root` holding `eval/results.json` or `config.yaml`, following symbolic links
-    (so that runs linked into one folder aggregate; `Path.rglob` follows none before Python 3.13)
-    and skipping hidden folders such as hydra's `.hydra/`; a linked folder met twice is read once."""
-    found, seen = set(), set()
-    for dirpath, dirnames, filenames in os.walk(root, followlinks=True):
-        real = os.path.realpath(dirpath)
-        if real in seen:  # a second link to the same folder, or a cycle
-            dirnames[:] = []
-            continue
-        seen.add(real)
-        dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
-        d = Path(dirpath)
-        if "config.yaml" in filenames:
-            found.add(d)
-        if d.name == "eval" and "results.json" in filenames and d != root:
-            found.add(d.parent)
-    return found
-
-
-def scan_runs(runs_dir: str | os.PathLike) -> tuple[list[dict], list[tuple[str, str]]]:
-    """Finds the run directories below `runs_dir` and reads what the report needs.
-
-    A run directory is one holding `eval/results.json` or `config.yaml` (hidden folders such as
-    hydra's `.hydra/` are ignored; symbolic links to run folders are followed). Runs whose results are missing, unreadable or invalid are
-    skipped, with the reason.
-
-    Returns:
-      (runs, skipped): runs are dicts {path, name, results, metrics (generation/metrics.json or
-      None)}; skipped are (relative path, reason).
-    """
-    root = Path(runs_dir)
-    cands = _run_dirs(root)
-    runs, skipped = [], []
-    for d in sorted(cands):
-        rel = _rel(d, root)
-        rp = d / "eval" / "results.json"
-        if not rp.exists():
-            skipped.append((rel, "no eval/results.json (unfinished run?)"))
-            continue
-        try:
-            res = json.loads(rp.read_text())
-        except (OSError, UnicodeDecodeError, ValueError) as e:
-            skipped.append((rel, f"eval/results.json unreadable: {type(e).__name__}: {e}"))
-            continue
-        why = _validate(res)
-        if why:
-            skipped.append((rel, why))
-            continue
-        metrics = None
-        mp = d / "generation" / "metrics.json"
-        if mp.exists():
-            try:
-                metrics = json.loads(mp.read_text())
-            except (OSError, UnicodeDecodeError, ValueError):
-                metrics = None  # the tables do not need it; the scatter just loses the point
-        runs.append({"path": d, "name": rel, "results": res, "metrics": metrics if isinstance(metrics, dict) else None})
-    return runs, skipped
-
-
-def _demo_seconds(run: Path) -> float | None:
-    """Robot time of the demonstration: frames / fps, from `demo/demo.zarr`."""
-    p = run / ARTEFACTS["demo"]
-    if not p.exists():
-        return None
-    try:
-        import zarr
-
-        g = zarr.open_group(str(p), mode="r")
-        frames = int(np.asarray(g["meta"]["episode_ends"][...])[-1])
-        return frames / float(g.attrs.get("fps", 20.0))
-    except Exception:  # a broken store only costs this cell
-        return None
-
-
-def _scan_views(run: Path) -> int | None:
-    """Views of the UB's full scan: `generation/views.npz`, else the config's scan size."""
-    p = run / ARTEFACTS["views"]
-    try:
-        if p.exists():
-            with np.load(p, allow_pickle=False) as z:
-                return int(z["poses"].shape[0])
-        from opgen_jax.rundir import load_config
-
-        scan = load_config(run).generator.scan
-        return int(scan.n_rings) * int(scan.per_ring)
-    except Exception:
-        return None
-
-
-def collection_seconds(run: dict) -> float | None:
-    """Data collection time of a run (Table I's last row), seconds of robot time.
-
-    The demonstration's duration (frames / fps) for every method; the Upper Bound adds its full
-    scan at `SCAN_VIEWS_PER_S` views per second (the paper's 90 s vs 10 s).
-    """
-    d = _demo_seconds(run["path"])
-    if d is None:
-        return None
-    if run["results"]["method"] == "ub":
-        v = _scan_views(run["path"])
-        if v is None:
-            return None
-        d += v / SCAN_VIEWS_PER_S
-    return d
-
-
-def _demo_stage_seconds(run: dict) -> float | None:
-    st = ((run["results"].get("timings") or {}).get("stages") or {}).get("demo")
-    if isinstance(st, (int, float)):
-        return float(st)
-    tp = run["path"] / "timings.json"
-    try:
-        v = json.loads(tp.read_text()).get("demo") if tp.exists() else None
-    except (OSError, ValueError):
-        v = None
-    return float(v) if isinstance(v, (int, float)) else None
-
-
-def _mean_by_column(runs: list[dict], fn) -> dict:
-    vals: dict = {}
-    for r in runs:
-        c = table1_column(r["results"])
-        v = fn(r)
-        if c is not None and v is not None:
-            vals.setdefault(c, []).append(v)
-    return {c: float(np.mean(v)) for c, v in vals.items()}
 
 
 def grid_viewpoints(demo):
@@ -354,8 +201,8 @@ def write_table_report(
     out = root / "report.md"
     assets = root / "report"
     lines = [f"# Results: {root.name}", "", f"{len(runs)} runs read, {len(skipped)} skipped.", ""]
-    coll = _mean_by_column(runs, collection_seconds)
-    stage = _mean_by_column(runs, _demo_stage_seconds)
+    coll = mean_by_column(runs, collection_seconds)
+    stage = mean_by_column(runs, demo_stage_seconds)
     lines += ["## Table I: success from Narrow and Omni starts", "",
               "Success % of closed-loop rollouts in the visual simulator (the EEF within 1 cm of the "
               "bottleneck when the policy commands the skill), `sr [95% Wilson interval] successes/n`. "
