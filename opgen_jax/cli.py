@@ -107,6 +107,9 @@ def _cmd_run(cfg) -> int:
 def _cmd_table(cfg, args: list[str]) -> int:
     from opgen_jax.report.report import write_table_report
 
+    if args and args[0] in ("-h", "--help"):
+        print(COMMANDS["table"][1])
+        return 0
     if not args:
         raise ConfigError("opgen table needs a folder of runs: opgen table <runs dir>")
     print(f"wrote {write_table_report(args[0])}")
@@ -119,6 +122,9 @@ def _cmd_bench(cfg, args: list[str]) -> int:
     stages, small, out = [], False, None
     it = iter(args)
     for a in it:
+        if a in ("-h", "--help"):
+            print(COMMANDS["bench"][1])
+            return 0
         if a == "--stage":
             stages.append(next(it, ""))
         elif a.startswith("--stage="):
@@ -319,8 +325,10 @@ def hydra_flags(command: str, args: list[str]) -> int:
 
 
 def _usage() -> str:
-    lines = ["usage: opgen <command> [key=value ...]", "", "commands:"]
+    lines = ["usage: opgen <command> [group=option] [key=value ...] [hydra flags]", "", "commands:"]
     lines += [f"  {name:9s} {help_}" for name, (_, help_) in COMMANDS.items()]
+    lines += ["", "groups: task=, method=, generator=, preset=, hydra/launcher= (opgen run --help lists their options)",
+              "hydra flags: --cfg job (print the composed config), --help, --info, -m (a sweep)"]
     return "\n".join(lines)
 
 

@@ -61,7 +61,10 @@ def test_run_rejects_bad_options_before_any_stage(option, needle, tmp_path):
 
 def test_help_lists_commands():
     r = opgen("--help")
-    assert r.returncode == 0 and "demo" in r.stdout
+    assert r.returncode == 0 and "demo" in r.stdout and "--cfg job" in r.stdout
+    for command in ("bench", "table"):  # the two commands that are no hydra application
+        r = opgen(command, "--help")
+        assert r.returncode == 0 and f"opgen {command}" in r.stdout, r.stderr
 
 
 def test_sweep_with_joblib_launcher(tmp_path):
