@@ -12,14 +12,19 @@ from pathlib import Path
 
 from opgen_jax.cli_errors import user_error_message
 from opgen_jax.cli_help import HELP, table_folder, wants_help
+from opgen_jax.compose import (
+    CONFIG_DIR,
+    canonical_overrides,
+    compose_config,
+    typed_config,
+    with_resolved_preset,
+)
 from opgen_jax.errors import ConfigError
 from opgen_jax.runlock import acquire_run_lock, release_run_lock
-from opgen_jax.validate import prepare_overrides, rewrite_overrides, validate_config
+from opgen_jax.validate import rewrite_overrides, validate_config
 from opgen_jax.warp_init import init_warp
 
-__all__ = ["main", "compose_config", "COMMANDS"]
-
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+__all__ = ["main", "compose_config", "COMMANDS", "CONFIG_DIR"]
 
 
 def _pipeline(cfg):
@@ -109,6 +114,9 @@ def _cmd_run(cfg) -> int:
 def _cmd_table(cfg, args: list[str]) -> int:
     from opgen_jax.report.report import write_table_report
 
+    if args and args[0] in ("-h", "--help"):
+        print(COMMANDS["table"][1])
+        return 0
     if not args:
         raise ConfigError("opgen table needs a folder of runs: opgen table <runs dir>")
     print(f"wrote {write_table_report(args[0])}")
@@ -121,6 +129,9 @@ def _cmd_bench(cfg, args: list[str]) -> int:
     stages, small, out = [], False, None
     it = iter(args)
     for a in it:
+        if a in ("-h", "--help"):
+            print(COMMANDS["bench"][1])
+            return 0
         if a == "--stage":
             stages.append(next(it, ""))
         elif a.startswith("--stage="):
@@ -145,47 +156,6 @@ COMMANDS = {
     "bench": (_cmd_bench, "benchmark the stages: opgen bench [--stage render|nerf|atg|policy|eval|physics] [--small]"),
     "table": (_cmd_table, "aggregate runs into the paper's tables: opgen table <runs dir>"),
 }
-
-
-def _has_cuda() -> bool:
-    try:
-        import jax
-
-        return any(d.platform == "gpu" for d in jax.devices())
-    except RuntimeError:
-        return False
-
-
-def compose_config(overrides: list[str]):
-    """Composes configs/ + overrides into a typed `OpgenConfig`; config mistakes raise ConfigError."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.errors import HydraException
-    from omegaconf import OmegaConf
-    from omegaconf.errors import OmegaConfBaseException
-
-    from opgen_jax.config import register_configs, to_library
-
-    if not CONFIG_DIR.is_dir():
-        raise ConfigError(f"config folder not found: {CONFIG_DIR} (install from a source checkout: "
-                          "pip install -e .)")
-    register_configs()
-    overrides = prepare_overrides(overrides, CONFIG_DIR)  # opgen_jax/validate.py: demo=<path>, unknown +keys
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
-            cfg = compose(config_name="config", overrides=overrides)
-            if cfg.preset_name == "auto":
-                preset = "paper" if _has_cuda() else "cpu"
-                cfg = compose(config_name="config", overrides=[*overrides, f"preset={preset}"])
-        return to_library(OmegaConf.to_object(cfg))
-    except (HydraException, OmegaConfBaseException, ValueError) as e:
-        text = str(e).split("Config search path")[0]
-        if e.__cause__ is not None:
-            text += f": {str(e.__cause__).splitlines()[0]}"
-        msg = [line.strip() for line in text.strip().splitlines() if line.strip()]
-        raise ConfigError(" ".join(msg) +
-                          " (see configs/ for the groups and opgen_jax/config.py for the keys)") from None
 
 
 _LAUNCHER_PLUGINS = {
@@ -219,7 +189,7 @@ def expand_sweep(overrides: list[str]) -> list[list[str]]:
     return [list(combo) for combo in itertools.product(*axes)]
 
 
-# hydra's default job folder name (`override_dirname`, configs/config.yaml) holds every override of
+# hydra's default job folder name (`override_dirname`, opgen_jax/configs/config.yaml) holds every override of
 # the command line, which passes the file system's 255-byte limit once a sweep fixes a dozen
 # options; a job's folder is named by the swept options alone, and by its number past this length.
 MAX_JOB_DIRNAME = 200
@@ -264,18 +234,91 @@ def _validate_launcher(overrides: list[str]) -> None:
                                   f"pip install {package} (or pip install -e '.[cluster]')")
 
 
-def multirun(command: str, overrides: list[str]) -> int:
+def _hydra_app(command: str, argv: list[str], fn=None) -> None:
+    """Runs `opgen <command>` as the hydra application it is, with hydra's own command line:
+    `--cfg job|hydra|all`, `--info`, `--help`, `--resolve`, `-m`, ... (hydra parses `argv`).
+    Each job runs `fn(cfg)` (default: the command's own function)."""
+    import logging
+
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    from opgen_jax.config import register_configs
+
+    register_configs()
+    # hydra sets up logging itself; a handler someone put on the root logger earlier (orbax's, on
+    # import) would print every line twice
+    logging.root.handlers.clear()
+
+    @hydra.main(config_path=str(CONFIG_DIR), config_name="config", version_base="1.3")
+    def _job(dcfg) -> None:
+        hc = HydraConfig.get()
+        task_overrides = list(hc.overrides.task)
+        if dcfg.preset_name == "auto":
+            cfg = compose_config(task_overrides)
+        else:
+            cfg = typed_config(dcfg)
+        if cfg.run_dir is None and hc.mode == RunMode.MULTIRUN:
+            cfg.run_dir = str(Path(hc.sweep.dir) / (hc.sweep.subdir or str(hc.job.num)))
+        (fn or COMMANDS[command][0])(cfg)
+
+    saved = sys.argv
+    try:
+        sys.argv = [f"opgen {command}", *argv]
+        _job()
+    finally:
+        sys.argv = saved
+
+
+# hydra's application flags (`python my_app.py --help` of any hydra application): they reach hydra.
+_HYDRA_FLAGS = ("--help", "-h", "--hydra-help", "--cfg", "-c", "--package", "-p", "--resolve", "--info", "-i",
+                "--run", "-r", "--shell-completion", "-sc", "--version")
+_HYDRA_FLAGS_WITH_VALUE = ("--cfg", "-c", "--package", "-p", "--info", "-i")
+_HYDRA_FLAGS_NO_JOB = ("--help", "-h", "--hydra-help", "--version", "--shell-completion", "-sc")
+
+
+def _is_hydra_flag(arg: str) -> bool:
+    return arg.split("=", 1)[0] in _HYDRA_FLAGS
+
+
+def _split_flags(args: list[str]) -> tuple[list[str], list[str]]:
+    """(hydra flags with their values, overrides) of a command line after the command."""
+    flags, overrides, i = [], [], 0
+    while i < len(args):
+        a = args[i]
+        if not _is_hydra_flag(a):
+            overrides.append(a)
+        else:
+            flags.append(a)
+            nxt = args[i + 1] if i + 1 < len(args) else None
+            # `--cfg job`, `--info defaults`, `--package x`: a value that is no override nor flag
+            if a in _HYDRA_FLAGS_WITH_VALUE and nxt is not None and "=" not in nxt and not nxt.startswith("-"):
+                flags.append(nxt)
+                i += 1
+        i += 1
+    return flags, overrides
+
+
+def multirun(command: str, overrides: list[str], flags: list[str] = ()) -> int:
     """`opgen <command> -m ...`: every job's config is composed and checked first, then hydra's
     launcher (basic, joblib, submitit, ray) runs the jobs, each into its own run directory."""
+    exclusive = [f for f in flags if f.split("=", 1)[0] in ("--cfg", "-c", "--info", "-i", "--run", "-r",
+                                                           "--shell-completion", "-sc")]
+    if exclusive:  # hydra's own rule, said in one line
+        raise ConfigError(f"-m and {exclusive[0]} do not go together (hydra takes one of --run, --multirun, --cfg, "
+                          "--info, --shell-completion); drop -m to see one job's config")
     jobs = expand_sweep(overrides)
     _validate_launcher(overrides)
     cfgs = [compose_config(job) for job in jobs]  # fail before any work is done
     for cfg in cfgs:
-        validate_config(cfg, command)
-    print(f"sweep: {len(jobs)} job(s) of `opgen {command}`")
-    if command in ("train", "eval", "run") and any(c.policy.group_size() is not None for c in cfgs):
+        validate_config(cfg, command)  # opgen_jax/validate.py
+    if not flags:
+        print(f"sweep: {len(jobs)} job(s) of `opgen {command}`")
+    if not flags and command in ("train", "eval", "run") and any(c.policy.group_size() is not None for c in cfgs):
         return _grouped_multirun(command, overrides)
-    return _launch(COMMANDS[command][0], overrides)
+    _hydra_app(command, ["--multirun", *flags, *overrides, *sweep_naming(overrides)])
+    return 0
 
 
 def _grouped_multirun(command: str, overrides: list[str]) -> int:
@@ -303,14 +346,15 @@ def _grouped_multirun(command: str, overrides: list[str]) -> int:
         write_json({"run_dir": str(p.run.root), "overrides": list(HydraConfig.get().overrides.task)},
                    manifest / f"{HydraConfig.get().job.num}.json")
 
-    _launch(prepare, pinned)
+    _hydra_app(command, ["--multirun", *pinned, *sweep_naming(pinned)], fn=prepare)
     records = [json.loads(f.read_text()) for f in sorted(manifest.glob("*.json"), key=lambda f: int(f.stem))]
     pipes = [Pipeline(compose_config([*r["overrides"], f"run_dir={r['run_dir']}"]), RunDir(Path(r["run_dir"])))
              for r in records]
     Pipeline.policy_groups(pipes)
     shutil.rmtree(manifest, ignore_errors=True)
     print(f"sweep: policy.group: policies trained; `opgen {command}` per job")
-    return _launch(COMMANDS[command][0], pinned)
+    _hydra_app(command, ["--multirun", *pinned, *sweep_naming(pinned)])
+    return 0
 
 
 def _sweep_dir(overrides: list[str]) -> str:
@@ -326,38 +370,25 @@ def _sweep_dir(overrides: list[str]) -> str:
         return str(OmegaConf.select(hcfg, "hydra.sweep.dir"))
 
 
-def _launch(fn, overrides: list[str]) -> int:
-    """Hydra's launcher runs `fn(cfg)` for every job of the sweep, each into its own run directory."""
-    import hydra
-    from hydra.core.hydra_config import HydraConfig
-    from omegaconf import OmegaConf
+def hydra_flags(command: str, args: list[str]) -> int:
+    """`opgen <command> --cfg job ...` and hydra's other flags (`_HYDRA_FLAGS`), as hydra has them.
 
-    from opgen_jax.config import register_configs, to_library
-
-    register_configs()
-
-    @hydra.main(config_path=str(CONFIG_DIR), config_name="config", version_base="1.3")
-    def _job(dcfg) -> None:
-        cfg = to_library(OmegaConf.to_object(dcfg))
-        if cfg.preset_name == "auto":
-            cfg = compose_config([*HydraConfig.get().overrides.task, f"preset={'paper' if _has_cuda() else 'cpu'}"])
-        if cfg.run_dir is None:
-            hc = HydraConfig.get()
-            cfg.run_dir = str(Path(hc.sweep.dir) / (hc.sweep.subdir or str(hc.job.num)))
-        fn(cfg)
-
-    argv = sys.argv
-    try:
-        sys.argv = [argv[0], "--multirun", *overrides, *sweep_naming(overrides)]
-        _job()
-    finally:
-        sys.argv = argv
+    The overrides among `args` are checked first (one-line errors, exit 2), and `preset=auto` is
+    resolved as a run resolves it, so that `--cfg job` prints the config the command would run.
+    """
+    flags, overrides = _split_flags(args)
+    if not any(f in _HYDRA_FLAGS_NO_JOB for f in flags):
+        overrides = with_resolved_preset(overrides)
+        compose_config(overrides)
+    _hydra_app(command, [*overrides, *flags])  # flags last: `--info` takes an optional value
     return 0
 
 
 def _usage() -> str:
-    lines = ["usage: opgen <command> [key=value ...]", "", "commands:"]
+    lines = ["usage: opgen <command> [group=option] [key=value ...] [hydra flags]", "", "commands:"]
     lines += [f"  {name:9s} {help_}" for name, (_, help_) in COMMANDS.items()]
+    lines += ["", "groups: task=, method=, generator=, preset=, hydra/launcher= (opgen run --help lists their options)",
+              "hydra flags: --cfg job (print the composed config), --help, --info, -m (a sweep)"]
     return "\n".join(lines)
 
 
@@ -379,10 +410,15 @@ def main(argv: list[str] | None = None) -> int:
         if command in HELP and wants_help(overrides):  # opgen_jax/cli_help.py
             print(HELP[command])
             return 0
+        if command not in ("bench", "table"):
+            overrides = canonical_overrides(overrides)
         if "-m" in overrides or "--multirun" in overrides:
             if command in ("bench", "table"):
                 raise ConfigError(f"opgen {command} takes no sweep (-m)")
-            return multirun(command, [o for o in overrides if o not in ("-m", "--multirun")])
+            flags, rest = _split_flags([o for o in overrides if o not in ("-m", "--multirun")])
+            return multirun(command, rest, flags)
+        if command not in ("bench", "table") and any(_is_hydra_flag(a) for a in overrides):
+            return hydra_flags(command, overrides)
         if command in ("bench", "table"):
             init_warp()  # opgen_jax/warp_init.py: no banner (the pipeline commands init it in warp_device)
         if command == "bench":

@@ -323,13 +323,13 @@ def validate_config(cfg, command: str | None = None) -> None:
     from opgen_jax.atg import VARIANTS
     from opgen_jax.evaluate.config import PHYSICS_BACKENDS, SIMULATORS
     from opgen_jax.generation.registry import generator_names
-    from opgen_jax.pipeline import AUGMENT_RENDERERS, METHODS
+    from opgen_jax.methods import AUGMENT_RENDERERS, method_names
     from opgen_jax.world.tasks import TASK_NAMES
 
     hit = _non_finite(cfg)
     if hit:
         raise ConfigError(f"{hit[0]}={hit[1]!r}: must be a finite number")
-    _choice("method", cfg.method, list(METHODS))
+    _choice("method", cfg.method, list(method_names()))
     _choice("task", cfg.task.name, [*TASK_NAMES, "custom"])
     _choice("atg.variant", cfg.atg.variant, list(VARIANTS))
     _choice("generator.generator", cfg.generator.generator, list(generator_names()))
@@ -376,6 +376,6 @@ def validate_config(cfg, command: str | None = None) -> None:
     if cfg.task.mesh and cfg.task.name != "custom":
         raise ConfigError(f"task.mesh={cfg.task.mesh} is only read with task=custom, not task={cfg.task.name}")
     if cfg.task.name == "custom":
-        from opgen_jax.pipeline import load_task
+        from opgen_jax.rundir import load_task
 
         load_task(cfg)  # AssetError / ConfigError naming the mesh problem (opgen_jax/world/mesh_check.py)

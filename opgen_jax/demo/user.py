@@ -135,7 +135,7 @@ def provide_user_demo(cfg, run, key: str, *, log: Callable[[str], None] = print)
     """
     from opgen_jax.demo.io import load_demo, save_demo
     from opgen_jax.io import write_json
-    from opgen_jax.pipeline import run_stage
+    from opgen_jax.rundir import run_stage
 
     check_user_demo(cfg)
     root = Path(run.root)

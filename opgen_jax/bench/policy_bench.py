@@ -1,10 +1,10 @@
 """Benchmark of the diffusion policy: training steps/s, DDIM inference latency and grouped
 training (M models in one vmapped step: aggregate model-steps/s and device memory), warm-up excluded.
 
-Usage: python experiments/bench/policy_bench.py [--small] [--steps N] [--batch-sizes 64 256]
-       python experiments/bench/policy_bench.py --group [--small] [--group-sizes 1 2 4 8]
+Usage: python -m opgen_jax.bench.policy_bench [--small] [--steps N] [--batch-sizes 64 256]
+       python -m opgen_jax.bench.policy_bench --group [--small] [--group-sizes 1 2 4 8]
            [--dtypes bfloat16 float32] [--formulations vmap loop] [--out policy_group.json]
-       python experiments/bench/policy_bench.py --variants [base flat_opt spc500] [--dtypes bfloat16]
+       python -m opgen_jax.bench.policy_bench --variants [base flat_opt spc500] [--dtypes bfloat16]
 """
 
 from __future__ import annotations

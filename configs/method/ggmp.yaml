@@ -1,4 +1,0 @@
-# @package _global_
-# GGMP: estimate the start pose against the generated geometry, plan with the ATG planner, and
-# execute open loop (no policy).
-method: ggmp
