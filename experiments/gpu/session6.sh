@@ -9,10 +9,10 @@ export PYTHONUNBUFFERED=1 XLA_PYTHON_CLIENT_PREALLOCATE=false
 quiet() { grep -v -E "Warning|cuda_timer|Delay kernel"; }
 case "$1" in
   bench-bf16)
-    python3 experiments/bench/policy_bench.py --group --group-sizes 1 2 4 8 --dtypes bfloat16 --steps 100 \
+    python3 -m opgen_jax.bench.policy_bench --group --group-sizes 1 2 4 8 --dtypes bfloat16 --steps 100 \
       --out "$R/policy_group_bf16.json" 2>&1 | quiet | tee "$R/bench_bf16.log" ;;
   fp32)
-    python3 experiments/bench/policy_bench.py --group --group-sizes 1 2 4 8 --dtypes float32 --steps 100 \
+    python3 -m opgen_jax.bench.policy_bench --group --group-sizes 1 2 4 8 --dtypes float32 --steps 100 \
       --out "$R/policy_group_fp32.json" 2>&1 | quiet | tee "$R/bench_fp32.log" ;;
   run100k)
     # setsid: the run outlives this call; later calls wait on it
