@@ -37,5 +37,5 @@ def test_opgen_run_smoke_with_the_eschernet_twin(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     m = json.loads((run / "generation" / "metrics.json").read_text())
     assert m["generator"] == "eschernet" and m["renderer"] == "nerf"
-    assert (run / "results.json").exists()
+    assert (run / "eval" / "results.json").exists() and (run / "report" / "report.md").exists()
     print("eschernet twin, smoke run: generation PSNR", m["psnr"], "SSIM", m["ssim"])
