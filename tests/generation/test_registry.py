@@ -42,10 +42,8 @@ def test_no_import_circle_between_registry_protocol_and_backends():
     for mod in registry.BUILTIN_BACKENDS:
         assert mod not in reg and mod not in proto
     assert not any(m.startswith("opgen_jax.generation.registry") for m in proto)
-    # and no backend is imported back by what it imports
-    for mod in registry.BUILTIN_BACKENDS:
-        name = mod.rsplit(".", 1)[1]
-        assert not any(m.startswith(mod) for m in reg | proto), name
+    # protocol.py imports no generation module at all (but the package's geometry types)
+    assert not any(m.startswith("opgen_jax.generation.") for m in proto)
 
 
 def test_registry_imports_light_and_loads_backends_on_first_lookup():
