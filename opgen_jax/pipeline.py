@@ -350,7 +350,9 @@ class Pipeline:
         poses (`generation.centre.demo_object_center`), never the task's or the demo's true one."""
         from opgen_jax.generation.centre import demo_object_center
 
-        return demo_object_center(self.demo())
+        if getattr(self, "_centre", None) is None:  # the demo stage's output is fixed for this run
+            self._centre = demo_object_center(self.demo())
+        return self._centre.copy()
 
     def nerf_cfg(self, center=None):
         """The field config with its scene box around the estimated object centre (or `center`)."""

@@ -22,7 +22,7 @@ from opgen_jax.report.plots import _plt, save_figure
 
 __all__ = ["stop_distances", "stop_summary", "plot_stop_distances", "SUCCESS_RADIUS_M"]
 
-SUCCESS_RADIUS_M = 0.01  # the paper's criterion (DESIGN.md §2: the gripper label's 1 cm)
+SUCCESS_RADIUS_M = 0.01  # the paper's criterion: the gripper closes within 1 cm of the bottleneck
 START_SETS = ("narrow", "omni")
 
 
