@@ -1,4 +1,9 @@
-"""`oracle`: ground-truth renders at the query poses, with controlled degradation levels."""
+"""`oracle`: ground-truth renders at the query poses, with controlled degradation levels.
+
+It reads the true object (`task.mesh`): the ceiling of a perfect generator, and with `scan`
+(the Upper Bound) the only generator that does; every other one is built without the task
+(`generation.stage.READS_TRUTH`, docs/geometry.md).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`partial`: the demo frames themselves (SPARTN's source of augmented views)."""
+"""`partial`: the demo frames themselves (SPARTN's source of augmented views); RGB and masks only."""
 
 from __future__ import annotations
 

@@ -2,7 +2,8 @@
 
 It ignores the queries: its views are its own ring cameras (`ring_scan`), at the queries' distance
 to the object centre and with their intrinsics, because a full scan is what the UB has, not views
-at the spiral poses.
+at the spiral poses. It reads the true object (`task.mesh`, `task.object_center`): with `oracle` the
+only generator that does (`generation.stage.READS_TRUTH`, docs/geometry.md).
 """
 
 from __future__ import annotations
