@@ -64,7 +64,7 @@ class OpgenConfig:
         name; `method=<name>` also sets `method_spec` from configs/method/<name>.yaml).
       method_spec: what the method does (`opgen_jax.methods.MethodSpec`).
       demo: how the scripted demonstration is recorded.
-      generator: novel views. `generator=<name>` picks the generator (configs/generator/), which
+      generator: novel views. `generator=<name>` picks the generator (opgen_jax/configs/generator/), which
         op_gen and ggmp use; the other methods fix their own.
       nerf: the radiance field fitted to the views.
       mesh_resolution: marching-cubes grid for the collision mesh.
