@@ -204,7 +204,9 @@ def test_hydra_cfg_job_prints_the_composed_config():
 
 def test_hydra_help_and_info(tmp_path):
     r = opgen("run", "--help")
-    assert r.returncode == 0 and "generator: external, hull, oracle, partial, pcd, scan" in r.stdout, r.stderr[-2000:]
+    from opgen_jax.generation import generator_names
+
+    assert r.returncode == 0 and f"generator: {', '.join(generator_names())}" in r.stdout, r.stderr[-2000:]
     assert "method: ggmp, no_aug, op_gen, op_pcd, spartn, ub" in r.stdout and "opgen <command>" in r.stdout
     r = opgen("run", "--info", "preset=smoke")
     assert r.returncode == 0 and "Config search path" in r.stdout, r.stderr[-2000:]
