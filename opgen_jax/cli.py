@@ -2,6 +2,9 @@
 
 Errors the user can cause (an unknown option or config name, a malformed demo, a missing mesh)
 print one line and exit with status 2; anything else is a bug and keeps its traceback.
+
+Over 400 lines: the commands, hydra's application glue (flags, sweeps, the grouped-training sweep)
+and the launcher checks read best in one place, since each sweep path re-enters the same hydra app.
 """
 
 from __future__ import annotations

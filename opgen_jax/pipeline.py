@@ -2,6 +2,10 @@
 
 The run folder and its cache are `opgen_jax.rundir`, the method table `opgen_jax.methods`, the
 shared renderers `opgen_jax.renderers`, stage bodies without state `opgen_jax.stages`.
+
+Over 400 lines: `Pipeline` is the stage graph itself, one method per stage and its cache key; the
+evaluation-only geometry measurement of the training images and the grouped policy stage need the
+run's own renderers and keys, so they stay beside the stages they measure and schedule.
 """
 
 from __future__ import annotations

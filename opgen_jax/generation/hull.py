@@ -3,6 +3,8 @@
 RGB only by default, as the paper's method (its depth images are "only used for another
 baseline", OP-PCD): the inputs' masks, colours, poses and intrinsics, and an object centre
 estimated from the masks (`opgen_jax.generation.centre`). It never reads the true object.
+Over 400 lines: carving, the symmetry completions and the revolve fit are one algorithm whose steps
+share the voxel grid and its cameras; split, each part would need the whole state passed around.
 
 1. Carve a voxel grid (the workspace cube around the object centre): a voxel survives if, in every
    input view where it is in frame, it projects inside the (slightly dilated) object mask and,
