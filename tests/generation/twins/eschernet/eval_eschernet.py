@@ -130,7 +130,13 @@ def main(args):
     h = args.resolution
     bg_color = [1.0, 1.0, 1.0, 1.0]
 
+    import sys as _sys
+    from pathlib import Path as _Path
+
     from opgen_jax.world.render import build_scene, render
+
+    # a test fixture run as a script by another interpreter: the repository root holds `tests`
+    _sys.path.insert(0, str(_Path(__file__).resolve().parents[4]))
     from tests.generation.twins.true_object import load_object
 
     scene = build_scene(load_object(args.pretrained_model_name_or_path), table=False)

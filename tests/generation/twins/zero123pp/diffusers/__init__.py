@@ -55,7 +55,13 @@ class EulerAncestralDiscreteScheduler:
 
 class Zero123ppTwin:
     def __init__(self, model: str):
+        import sys as _sys
+        from pathlib import Path as _Path
+
         from opgen_jax.world.render import build_scene
+
+        # a test fixture run as a script by another interpreter: the repository root holds `tests`
+        _sys.path.insert(0, str(_Path(__file__).resolve().parents[5]))
         from tests.generation.twins.true_object import load_object
 
         mesh = load_object(model)
@@ -70,7 +76,13 @@ class Zero123ppTwin:
         return self
 
     def _render(self, az, el, size, background=(1.0, 1.0, 1.0)):
+        import sys as _sys
+        from pathlib import Path as _Path
+
         from opgen_jax.world.render import render
+
+        # a test fixture run as a script by another interpreter: the repository root holds `tests`
+        _sys.path.insert(0, str(_Path(__file__).resolve().parents[5]))
         from tests.generation.twins.true_object import orbit_cameras
 
         return render(self.scene, orbit_cameras(az, el, self.distance, FOV_DEG, size), background=background)
