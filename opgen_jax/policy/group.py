@@ -105,10 +105,12 @@ class GroupTrainer:
                 m = state.step.shape[0]
                 outs = [self.lone.train_step(_take(state, i), _take(data, i)) for i in range(m)]
                 return _stack([o[0] for o in outs]), jnp.stack([o[1] for o in outs])
-        self._step = jax.jit(step, donate_argnums=0)
+        # outputs on the inputs' sharding, so that the second call finds the first's executable
+        rep = self.lone.replicated
+        self._step = jax.jit(step, donate_argnums=0, out_shardings=rep)
         self._run = jax.jit(lambda s, d, n: jax.lax.scan(lambda s, _: step(s, d), s, None, length=n),
-                            static_argnums=2, donate_argnums=0)
-        self._val = jax.jit(jax.vmap(self.lone._val_loss))
+                            static_argnums=2, donate_argnums=0, out_shardings=rep)
+        self._val = jax.jit(jax.vmap(self.lone._val_loss), out_shardings=rep)
         self._fuse = self.lone._fuse  # one lax.scan on accelerators, step by step on CPU (see Trainer)
 
     def put(self, tree):

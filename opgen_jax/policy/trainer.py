@@ -197,9 +197,15 @@ class Trainer:
     def _replicate(self, tree):
         """Every leaf replicated over the mesh. A host value is handed to each process's devices
         (`make_array_from_callback`, which also works when the mesh spans several processes,
-        where `device_put` of a host array cannot); leaves already replicated are kept."""
+        where `device_put` of a host array cannot); leaves already replicated are kept.
+
+        Every leaf comes out with exactly `self.replicated`, the sharding the jitted steps return:
+        a leaf on a merely equivalent sharding (a fresh key's SingleDeviceSharding) would make
+        the second call of a step compile the program again (measured on the CPU: the step's
+        cache held two executables after two calls)."""
         def put(x):
-            if isinstance(x, jax.Array) and x.sharding.is_equivalent_to(self.replicated, x.ndim):
+            if isinstance(x, jax.Array) and (x.sharding == self.replicated or (
+                    not x.is_fully_addressable and x.sharding.is_equivalent_to(self.replicated, x.ndim))):
                 return x
             host = np.asarray(x)
             return jax.make_array_from_callback(host.shape, self.replicated, lambda idx: host[idx])
