@@ -295,8 +295,11 @@ def _grouped_multirun(command: str, overrides: list[str]) -> int:
 
     _launch(prepare, pinned)
     records = [json.loads(f.read_text()) for f in sorted(manifest.glob("*.json"), key=lambda f: int(f.stem))]
-    pipes = [Pipeline(compose_config([*r["overrides"], f"run_dir={r['run_dir']}"]), RunDir(Path(r["run_dir"])))
-             for r in records]
+    pipes = []
+    for r in records:
+        cfg = compose_config(r["overrides"])
+        cfg.run_dir = r["run_dir"]  # as the job set it (a path with '=' needs no override quoting here)
+        pipes.append(Pipeline(cfg, RunDir(Path(r["run_dir"]))))
     Pipeline.policy_groups(pipes)
     shutil.rmtree(manifest, ignore_errors=True)
     print(f"sweep: policy.group: policies trained; `opgen {command}` per job")

@@ -529,15 +529,15 @@ class Pipeline:
     @staticmethod
     def policy_groups(pipes: Sequence[Pipeline], *, log: Callable[[str], None] = print) -> None:
         """The policy stage of several runs trained together (`policy.group`, docs/grouped-training.md):
-        runs whose stage is not done are partitioned by `opgen_jax.policy.group.partition` and each
+        runs whose stage is not done (and whose `policy.group` is not off) are partitioned by `opgen_jax.policy.group.partition` and each
         group trained as one vmapped program; every run's stage is then cached as if trained alone.
         Call `before_policy` on each first."""
         from opgen_jax.policy.group import partition, train_group
 
-        todo = [p for p in pipes if p.spec.policy
+        todo = [p for p in pipes if p.spec.policy and p.cfg.policy.group_size() is not None
                 and not p.run.is_done("policy", p.keys["policy"], ["policy/metrics.json"])]
-        sizes = [p.cfg.policy.group_size() or 0 for p in todo]
-        for idx in partition([p.cfg.policy for p in todo], max_size=min(sizes, default=0)):
+        bounded = [p.cfg.policy.group_size() for p in todo if p.cfg.policy.group_size()]
+        for idx in partition([p.cfg.policy for p in todo], max_size=min(bounded, default=0)):
             group = [todo[i] for i in idx]
             log(f"[policy] training a group of {len(group)}: {', '.join(str(p.run.root) for p in group)}")
 

@@ -136,11 +136,11 @@ class GroupTrainer:
 _GROUPS: dict = {}
 
 
-def _group_trainer(cfg: PolicyConfig, device) -> GroupTrainer:
-    k = (group_key(cfg), device.id)
+def _group_trainer(cfg: PolicyConfig, device, formulation: str) -> GroupTrainer:
+    k = (group_key(cfg), device.id, formulation)
     if k not in _GROUPS:
         _GROUPS.clear()  # keep at most one: each holds compiled executables
-        _GROUPS[k] = GroupTrainer(cfg, device)
+        _GROUPS[k] = GroupTrainer(cfg, device, formulation)
     return _GROUPS[k]
 
 
@@ -164,6 +164,7 @@ def train_group(
     resume: bool = True,
     stop_after: int | None = None,
     device=None,
+    formulation: str = "vmap",
 ) -> list[dict]:
     """Trains M policies together, one vmapped step on one device; each out_dir gets what
     `train_policy(dataset_paths[i], out_dirs[i], cfgs[i], keys[i])` writes, with the same numbers
@@ -177,6 +178,7 @@ def train_group(
         (split the jobs with `partition` first).
       progress, resume, stop_after: as `train_policy`, for every model.
       device: the device (default the first local one).
+      formulation: `GroupTrainer`'s "vmap" (default) or "loop".
 
     Returns:
       Each model's metrics, as `train_policy` returns them (steps_per_s: steps of each model per
@@ -209,9 +211,10 @@ def train_group(
         lag = [i for i, s in enumerate(steps) if s < max(steps)]
         if lag:  # a kill between the models' saves: bring the laggards level first
             train_group([dataset_paths[i] for i in lag], [out_dirs[i] for i in lag], [cfgs[i] for i in lag],
-                        [keys[i] for i in lag], progress=progress, stop_after=max(steps), device=device)
+                        [keys[i] for i in lag], progress=progress, stop_after=max(steps), device=device,
+                        formulation=formulation)
 
-    gt = _group_trainer(cfg, device if device is not None else jax.local_devices()[0])
+    gt = _group_trainer(cfg, device if device is not None else jax.local_devices()[0], formulation)
     runs = [ModelRun(p, o, c, k, gt.lone, resume=resume) for p, o, c, k in zip(dataset_paths, out_dirs, cfgs, keys,
                                                                                  strict=True)]
     steps = {int(r.state.step) for r in runs}

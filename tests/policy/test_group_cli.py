@@ -41,5 +41,5 @@ def test_sweep_trains_groups_then_each_job_reuses_its_policy(tmp_path):
         losses.append(metrics["train_loss"])
     assert losses[0] != losses[1]  # each job trained with its own seed
     # policy.group is not in the stage key: the same job without it finds its policy trained
-    again = opgen("train", "seed=2", f"dataset={data}", *FIXED, f"run_dir={runs[2]}")
+    again = opgen("train", "seed=2", f"dataset={data}", *FIXED, f"run_dir='{runs[2]}'")  # quoted: '=' in it
     assert "[policy] reusing" in again
