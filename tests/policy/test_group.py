@@ -66,8 +66,7 @@ def test_group_resume_after_kill_equals_uninterrupted(setup, tmp_path):
     outs = [tmp_path / f"r{i}" for i in range(3)]
     part = train_group(paths, outs, [cfg] * 3, keys, progress=False, stop_after=3)  # mid-window
     assert all(p["eval_steps"] == [2] for p in part)
-    # One model a step behind the others, as a kill between the models' saves leaves them.
-    train_group(paths[1:], outs[1:], [cfg] * 2, keys[1:], progress=False, stop_after=4)
+    # (models left at different steps by a kill between their saves: tests/policy/test_kill.py)
     rest = train_group(paths, outs, [cfg] * 3, keys, progress=False)
     for i in range(3):
         assert rest[i]["eval_steps"] == [2, 4, 6]

@@ -11,7 +11,7 @@ from opgen_jax.policy.group import train_group
 from tests.policy.synthetic import write_synthetic
 from tests.policy.test_group import TINY
 
-CFG = dict(TINY, num_steps=4)  # evaluations at 2 and 4
+CFG = TINY  # evaluations at 2, 4, 6; the config of test_group (one compilation for both files)
 
 
 class Killed(Exception):
@@ -50,7 +50,7 @@ def assert_consistent(out_dir, metrics, ref, ref_dir, atol=0.0):
 def data(tmp_path_factory):
     root = tmp_path_factory.mktemp("kill")
     paths = []
-    for i, k in enumerate((64, 40)):
+    for i, k in enumerate((64, 40)):  # two sizes: the group pads
         write_synthetic(root / f"d{i}.zarr", k=k, seed=i)
         paths.append(root / f"d{i}.zarr")
     return root, paths
@@ -63,7 +63,7 @@ def test_lone_run_killed_at_every_write(data, tmp_path, monkeypatch):
     seen = kill_at(monkeypatch, 0)  # counts only
     ref = train_policy(paths[0], tmp_path / "ref", cfg, key, progress=False)
     kinds = [w for w, _ in seen]
-    assert kinds[0] == "config" and kinds.count("latest") == 2 and kinds.count("best") >= 1
+    assert kinds[0] == "config" and kinds.count("latest") == 3 and kinds.count("best") >= 1
     # at each evaluation: best (when improved) before latest before metrics.json
     assert kinds[1:4] == ["best", "latest", "metrics"]
     for n in range(1, len(seen) + 1):
