@@ -40,7 +40,6 @@ import logging
 import math
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -59,6 +58,7 @@ from opgen_jax.generation.object_frame import (
     object_center,
     pose7,
     reaim,
+    run_model,
 )
 from opgen_jax.generation.protocol import Generator, cam_to_world
 from opgen_jax.generation.registry import register_generator
@@ -273,17 +273,7 @@ def run_eschernet(cfg: EscherNetConfig, inputs: Views, queries: Cameras, key: ja
                "--guidance_scale", str(cfg.guidance_scale), *map(str, cfg.extra_args)]
         log.info("eschernet: %d inputs, %d queries (%s, %d objects), scale %.3f units/m, centre %s",
                  n_in, len(queries), data_type, len(names), p["scale"], np.round(p["center"], 4).tolist())
-        try:
-            proc = subprocess.run(cmd, cwd=work, env=_env(cfg), capture_output=True, text=True, timeout=cfg.timeout_s)
-        except FileNotFoundError as e:
-            raise GeneratorError(f"generator.eschernet.python={cmd[0]!r} not found: {e}") from e
-        except subprocess.TimeoutExpired as e:
-            raise GeneratorError(f"EscherNet timed out after {cfg.timeout_s} s (generator.eschernet.timeout_s)") from e
-        if proc.returncode != 0:
-            tail = (proc.stderr or proc.stdout or "").strip()[-2000:]
-            hint = ("\nhint: set generator.eschernet.python to the interpreter of EscherNet's environment"
-                    if "No module named" in tail else "")
-            raise GeneratorError(f"EscherNet ({' '.join(cmd[:2])} ...) exited with status {proc.returncode}:\n{tail}{hint}")
+        proc = run_model(cmd, name="EscherNet", key="eschernet", timeout_s=cfg.timeout_s, cwd=work, env=_env(cfg))
         log.debug("eschernet stderr:\n%s", (proc.stderr or "")[-4000:])
         out_root = work / "logs_6DoF" / data_type / f"N{n_in}M{n_t}"
         images, masks = read_views(out_root, names, len(queries), data_type, cfg)

@@ -19,6 +19,7 @@ from opgen_jax.generation.protocol import cam_to_world
 from opgen_jax.geometry import Intrinsics, Views
 
 __all__ = [
+    "run_model",
     "aim_point",
     "object_center",
     "angular_radius",
@@ -155,3 +156,34 @@ def reaim(
                             borderMode=cv2.BORDER_CONSTANT, borderValue=0.0) >= 0.5
     out = np.where(m[..., None], out, bg)
     return out, m
+
+
+def run_model(cmd: list[str], *, name: str, key: str, timeout_s: float, cwd=None, env=None):
+    """Runs an external generator's inference (`cmd`, in its own Python environment) and returns
+    the finished `subprocess.CompletedProcess`.
+
+    Args:
+      cmd: the command line; `cmd[0]` is the interpreter (`generator.<key>.python`).
+      name: the model's name in messages ("EscherNet").
+      key: its config key (`eschernet`), named in the hints.
+      timeout_s: seconds before it is stopped.
+      cwd, env: as `subprocess.run`'s.
+
+    Raises:
+      GeneratorError: the interpreter is missing, it timed out, or it exited non-zero (with the
+        end of its output, and a hint where a package was missing).
+    """
+    import subprocess
+
+    try:
+        proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout_s)
+    except FileNotFoundError as e:
+        raise GeneratorError(f"generator.{key}.python={cmd[0]!r} not found: {e}") from e
+    except subprocess.TimeoutExpired as e:
+        raise GeneratorError(f"{name} timed out after {timeout_s} s (generator.{key}.timeout_s)") from e
+    if proc.returncode != 0:
+        tail = (proc.stderr or proc.stdout or "").strip()[-2000:]
+        hint = (f"\nhint: set generator.{key}.python to the interpreter of {name}'s environment"
+                if "No module named" in tail else "")
+        raise GeneratorError(f"{name} ({' '.join(cmd[:2])} ...) exited with status {proc.returncode}:\n{tail}{hint}")
+    return proc

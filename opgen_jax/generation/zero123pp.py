@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import shutil
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -34,7 +33,14 @@ import numpy as np
 
 from opgen_jax.errors import GeneratorError
 from opgen_jax.generation.config import Zero123ppConfig
-from opgen_jax.generation.object_frame import aimed_c2w, angular_radius, object_center, pose7, reaim
+from opgen_jax.generation.object_frame import (
+    aimed_c2w,
+    angular_radius,
+    object_center,
+    pose7,
+    reaim,
+    run_model,
+)
 from opgen_jax.generation.protocol import Generator, cam_to_world
 from opgen_jax.generation.registry import register_generator
 from opgen_jax.geometry import Cameras, Intrinsics, Views
@@ -131,17 +137,7 @@ def run_pipeline(cfg: Zero123ppConfig, rgba: np.ndarray, seed: int) -> np.ndarra
         cmd = [cfg.python or sys.executable, str(runner), str(cond), str(out), "--model", cfg.model,
                "--custom-pipeline", cfg.custom_pipeline, "--steps", str(cfg.steps),
                "--guidance-scale", str(cfg.guidance_scale), "--seed", str(seed), "--device", cfg.device]
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=cfg.timeout_s)
-        except FileNotFoundError as e:
-            raise GeneratorError(f"generator.zero123pp.python={cmd[0]!r} not found: {e}") from e
-        except subprocess.TimeoutExpired as e:
-            raise GeneratorError(f"Zero123++ timed out after {cfg.timeout_s} s") from e
-        if proc.returncode != 0:
-            tail = (proc.stderr or proc.stdout or "").strip()[-2000:]
-            hint = ("\nhint: set generator.zero123pp.python to the interpreter of Zero123++'s environment"
-                    if "No module named" in tail else "")
-            raise GeneratorError(f"Zero123++ exited with status {proc.returncode}:\n{tail}{hint}")
+        run_model(cmd, name="Zero123++", key="zero123pp", timeout_s=cfg.timeout_s)
         grid = cv2.imread(str(out), cv2.IMREAD_COLOR)
         if grid is None:
             raise GeneratorError(f"Zero123++ wrote no readable grid {out}")
