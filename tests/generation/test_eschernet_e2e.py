@@ -1,4 +1,4 @@
-"""`opgen run preset=smoke generator.generator=eschernet` end to end, EscherNet played by its twin."""
+"""`opgen run preset=smoke generator=eschernet` end to end, EscherNet played by its twin."""
 
 import json
 import os
@@ -9,11 +9,12 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
+from opgen_jax.compose import CONFIG_DIR
 from opgen_jax.config import _mirror, to_library
 from opgen_jax.generation.config import GenerationConfig
 
 TWIN = Path(__file__).parent / "twins" / "eschernet"
-CONFIGS = Path(__file__).parents[2] / "configs" / "generator"
+CONFIGS = CONFIG_DIR / "generator"
 
 
 @pytest.mark.parametrize("name", ["eschernet", "zero123pp"])
@@ -31,7 +32,7 @@ def test_opgen_run_smoke_with_the_eschernet_twin(tmp_path):
     run = tmp_path / "run"
     env = dict(os.environ, JAX_PLATFORMS="cpu", PYTHONPATH=str(Path(__file__).parents[2]))
     r = subprocess.run([sys.executable, "-m", "opgen_jax.cli", "run", "preset=smoke", "device=cpu",
-                        "generator.generator=eschernet", f"generator.eschernet.repo={TWIN}",
+                        "generator=eschernet", f"generator.eschernet.repo={TWIN}",
                         "generator.eschernet.resolution=128", f"run_dir={run}"],
                        capture_output=True, text=True, env=env, timeout=3000)
     assert r.returncode == 0, r.stderr[-3000:]
