@@ -179,7 +179,8 @@ RULES: list[tuple[str, Callable, str]] = [
     ("nerf.occ_warmup_steps", *_NONNEG),
     ("sdf.voxel_size", lambda v: 0 < v <= 0.1, "must be in (0, 0.1] metres"),
     ("sdf.padding", *_NONNEG),
-    ("atg.num_points", *_POS), ("atg.num_trajectories", *_POS), ("atg.num_seeds", *_POS),
+    # atg.num_points is augment.num_points (K), checked there
+    ("atg.num_trajectories", *_POS), ("atg.num_seeds", *_POS),
     ("atg.num_waypoints", lambda v: v >= 2, "must be >= 2 (the endpoints)"),
     ("atg.num_iters", *_NONNEG), ("atg.learning_rate", *_POS),
     ("atg.w_vel", *_NONNEG), ("atg.w_acc", *_NONNEG), ("atg.w_collision", *_NONNEG),

@@ -24,7 +24,7 @@ BAD_OPTIONS = [
     ("augment.oversample_fraction=1.5", "augment.oversample_fraction=1.5"),
     ("augment.renderer=nope", "augment.renderer 'nope'"),
     ("generator.generator=nope", "generator.generator='nope'"),
-    ("generator=nope", "generator.generator='nope'"),
+    ("generator=nope", "generator/nope"),  # the config group: hydra names the file and the options
     ("method=nope", "method/nope"),
     ("task=teapot", "task/teapot"),
     ("+polcy.lr=0.1", "polcy"),
