@@ -89,7 +89,7 @@ class GroupTrainer:
         is one batched (grouped) convolution; "loop": the M steps written one after another in
         the same program (ordinary convolutions, one kernel per model; XLA still fuses and
         schedules them as one program). Which is faster is the GPU's call (cuDNN's grouped
-        convolutions are not always its fastest); experiments/bench/policy_bench.py times both.
+        convolutions are not always its fastest); opgen_jax/bench/policy_bench.py times both.
     """
 
     def __init__(self, cfg: PolicyConfig, device=None, formulation: str = "vmap"):

@@ -443,10 +443,10 @@ def test_render_segmented_split_over_scene_copies_equals_one_render():
 
 
 def test_render_bench_smoke():
-    """`opgen bench`'s render stage (experiments/bench/render_bench.py) on a few tiny images."""
-    from opgen_jax.bench import _from_experiments
+    """`opgen bench`'s render stage (opgen_jax/bench/render_bench.py) on a few tiny images."""
+    from opgen_jax.bench.render_bench import bench_render
 
-    res = _from_experiments("render_bench", "bench_render")(n_cameras=3, repeats=2, device=DEVICE, size=16)
+    res = bench_render(n_cameras=3, repeats=2, device=DEVICE, size=16)
     assert res["device"] == DEVICE and res["rays"] == 3 * 16 * 16 and res["n_faces"] == 20480
     assert 0.0 < res["object_pixel_fraction"] < 1.0
     for path in ("host", "segmented", "device"):
