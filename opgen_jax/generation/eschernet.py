@@ -173,7 +173,7 @@ def write_data(data_dir: Path, cfg: EscherNetConfig, inputs: Views, p: dict, dat
     n_t, folder = DATA_TYPES[data_type]
     Q = len(q_w2c)
     names = []
-    placeholder = np.zeros((8, 8, 4), np.uint8)  # its loader reads a target image for gt.png
+    blank_target = np.zeros((8, 8, 4), np.uint8)  # its loader reads a target image (gt.png) it never compares with
     for k in range(math.ceil(Q / n_t)):
         name = f"opgen_{k:03d}"
         names.append(name)
@@ -188,7 +188,7 @@ def write_data(data_dir: Path, cfg: EscherNetConfig, inputs: Views, p: dict, dat
         chunk += [chunk[-1]] * (n_t - len(chunk))  # padding: repeats of the last target
         for t, qi in enumerate(chunk):
             np.save(d_out / f"{t:03d}.npy", q_w2c[qi, :3, :])
-            cv2.imwrite(str(d_out / f"{t:03d}.png"), placeholder)
+            cv2.imwrite(str(d_out / f"{t:03d}.png"), blank_target)
     return names
 
 

@@ -16,7 +16,7 @@ from opgen_jax.errors import ConfigError
 from opgen_jax.policy.checkpoint import CONFIG_FILE
 from opgen_jax.policy.config import PolicyConfig
 from opgen_jax.policy.loop import NOT_TRAINING_FIELDS, ModelRun, _Clock
-from opgen_jax.policy.trainer import DeviceData, Trainer, TrainState
+from opgen_jax.policy.trainer import DeviceData, Trainer, TrainState, run_steps
 
 __all__ = ["FORMULATIONS", "GroupTrainer", "group_key", "partition", "stack_data", "train_group"]
 
@@ -119,13 +119,7 @@ class GroupTrainer:
     def run(self, state: TrainState, data: DeviceData, n: int) -> tuple[TrainState, jax.Array]:
         """`n` steps of every model (`state` is donated). Returns (state, (n, M) losses)."""
         with self.lone.mesh:
-            if self._fuse:
-                return self._run(state, data, n)
-            losses = []
-            for _ in range(n):
-                state, loss = self._step(state, data)
-                losses.append(loss)
-            return state, jnp.stack(losses)
+            return run_steps(self._run if self._fuse else None, self._step, state, data, n)
 
     def val_loss(self, state: TrainState, data: DeviceData) -> np.ndarray:
         """(M,) validation losses of the EMA weights (as `Trainer.val_loss`, per model)."""

@@ -164,6 +164,19 @@ def _resolve_devices(cfg: PolicyConfig, devices=None) -> list:
     return devices
 
 
+
+def run_steps(fused, step, state, data, n: int):
+    """`n` training steps: one call of `fused(state, data, n)` (a jitted lax.scan) where given,
+    else `step(state, data)` dispatched `n` times (XLA:CPU, see `Trainer`). Returns (state,
+    losses stacked on a leading step axis)."""
+    if fused is not None:
+        return fused(state, data, n)
+    losses = []
+    for _ in range(n):
+        state, loss = step(state, data)
+        losses.append(loss)
+    return state, jnp.stack(losses)
+
 class Trainer:
     """Holds the network, schedule, optimiser and mesh; exposes jitted init / run / val functions.
 
@@ -331,13 +344,7 @@ class Trainer:
     def run(self, state: TrainState, data: DeviceData, n: int) -> tuple[TrainState, jax.Array]:
         """`n` training steps (one jitted lax.scan on accelerators; `state` is donated). Returns (state, (n,) losses)."""
         with self.mesh:
-            if self._fuse:
-                return self._run(state, data, n)
-            losses = []
-            for _ in range(n):
-                state, loss = self._step(state, data)
-                losses.append(loss)
-            return state, jnp.stack(losses)
+            return run_steps(self._run if self._fuse else None, self._step, state, data, n)
 
     def _val_loss(self, params, data: DeviceData, key):
         def chunk(args):
