@@ -91,9 +91,11 @@ class Pipeline:
         # K is augment.num_points; the ATG stage runs with it whatever atg.num_points says
         k_atg = config_key(k_gen, cfg.sdf, self.atg_cfg(), cfg.task)
         k_data = config_key(k_atg, cfg.augment, self.spec)
-        # policy.group schedules the training only (the same files either way): not in the key
+        # policy.group and checkpoint_every schedule the training and its writes only (the same
+        # policy either way): not in the key
         k_policy = config_key(k_data if not cfg.dataset else _file_key(cfg.dataset),
-                              {k: v for k, v in dataclasses.asdict(cfg.policy).items() if k != "group"})
+                              {k: v for k, v in dataclasses.asdict(cfg.policy).items()
+                               if k not in ("group", "checkpoint_every")})
         # the paper's simulator (eval.simulator=nerf): a field fitted to the full GT scan
         scan_cfg = dataclasses.replace(cfg.generator, generator="scan")
         k_sim = config_key(k_demo, scan_cfg, cfg.nerf)

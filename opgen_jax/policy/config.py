@@ -41,7 +41,12 @@ class PolicyConfig:
       batch_size: global batch (split over devices; must be divisible by the device count).
       num_steps: optimiser steps.
       val_fraction: fraction of episodes held out for validation (at least one if > 0).
-      eval_every: validation loss, metrics and the latest checkpoint every this many steps.
+      eval_every: validation loss (and the best-so-far choice) every this many steps.
+      checkpoint_every: write the checkpoints (best, then latest) and metrics.json every this many
+        steps and at the end; 0 = at every evaluation. A paper-scale state is ~1.3 GB, and writing
+        it at every evaluation cost as much time as the training between (session 6, H100): an
+        improved policy found between writes is kept as a device copy until the next write. A
+        killed run resumes from the last write; the numbers do not depend on this option.
       val_max_samples: validation samples scored at each evaluation (fixed set, fixed key).
       steps_per_call: training steps fused into one jitted lax.scan call.
       compute_dtype: "float32" or "bfloat16" (parameters stay float32).
@@ -84,6 +89,7 @@ class PolicyConfig:
     num_steps: int = 100_000
     val_fraction: float = 0.05
     eval_every: int = 1000
+    checkpoint_every: int = 0
     val_max_samples: int = 1024
     steps_per_call: int = 100
     compute_dtype: str = "float32"
@@ -122,6 +128,8 @@ class PolicyConfig:
         for name in ("batch_size", "num_steps", "eval_every", "steps_per_call", "val_max_samples"):
             if getattr(self, name) <= 0:
                 bad(name, "must be positive")
+        if self.checkpoint_every < 0 or (self.checkpoint_every and self.checkpoint_every % self.eval_every):
+            bad("checkpoint_every", f"must be 0 (every evaluation) or a multiple of eval_every={self.eval_every}")
         if self.num_devices < 0:
             bad("num_devices", "must be >= 0 (0 = all local devices)")
         self.group = str(self.group)

@@ -244,7 +244,8 @@ def train_group(
             vals = gt.val_loss(state, data) if has_val.any() else np.zeros(m)
             for i, r in enumerate(runs):
                 r.evaluated(_take(state, i), step, vals[i] if r.has_val else None)
-                r.write(metrics_out(r), r.out_dir / "metrics.json", "metrics")
+                if r.checkpoint_due(step):
+                    r.write(metrics_out(r), r.out_dir / "metrics.json", "metrics")
     out = []
     for i, r in enumerate(runs):
         r.finish(_take(state, i), int(state.step[i]))  # a model resumed past stop_after keeps its step

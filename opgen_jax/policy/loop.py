@@ -37,7 +37,7 @@ from opgen_jax.policy.trainer import (
 __all__ = ["train_policy", "ModelRun", "NOT_TRAINING_FIELDS"]
 
 # Options that change neither the numbers nor the files of a run: a run may resume with others.
-NOT_TRAINING_FIELDS = frozenset({"steps_per_call", "num_devices", "group"})
+NOT_TRAINING_FIELDS = frozenset({"steps_per_call", "num_devices", "group", "checkpoint_every"})
 
 
 def _check_dataset(ds: AugmentedDataset, cfg: PolicyConfig, where) -> None:
@@ -133,14 +133,17 @@ class ModelRun:
         self.mgr_latest, self.mgr_best = _managers(out_dir)
         # Losses since the last evaluation; saved with a mid-window checkpoint so resume stays exact.
         self.window: list[np.ndarray] = [np.asarray(history.pop("window", []), np.float32)]
+        self.pending_best: tuple[TrainState, dict] | None = None
 
     def write(self, obj: dict, path: Path, what: str) -> None:
         if self.primary:
             write_run_file(obj, path, what)
 
     def evaluated(self, state: TrainState, step: int, val: float | None) -> float:
-        """Records an evaluation at `step` (val None: no validation split, the train loss stands in)
-        and writes best (if improved), latest and metrics.json; returns the validation loss."""
+        """Records an evaluation at `step` (val None: no validation split, the train loss stands in).
+        An improved policy becomes the pending best (a device copy: the step donates `state`); at a
+        checkpoint step (`checkpoint_due`) the pending best, then latest are written. Returns the
+        validation loss."""
         history = self.history
         train_loss = float(np.concatenate(self.window).mean())
         self.window = []
@@ -150,14 +153,32 @@ class ModelRun:
         history["eval_steps"].append(step)
         if history["best_val_loss"] is None or val < history["best_val_loss"]:
             history["best_val_loss"], history["best_step"] = val, step
-            _save(self.mgr_best, state, history, "best")
-        _save(self.mgr_latest, state, history, "latest")
+            self.pending_best = (jax.tree.map(jnp.copy, state), {k: (list(v) if isinstance(v, list) else v)
+                                                                 for k, v in history.items()})
+        if self.checkpoint_due(step):
+            self.save(state)
         return val
 
+    def checkpoint_due(self, step: int) -> bool:
+        """Whether the evaluation at `step` writes the checkpoints (and the driver metrics.json)."""
+        every = self.cfg.checkpoint_every or self.cfg.eval_every
+        return step % every == 0 or step >= self.cfg.num_steps
+
+    def save(self, state: TrainState, meta: dict | None = None) -> None:
+        """Writes the pending best (if any), then latest with `meta` (default: the history)."""
+        if self.pending_best is not None:
+            _save(self.mgr_best, *self.pending_best, "best")
+            self.pending_best = None
+        _save(self.mgr_latest, state, self.history if meta is None else meta, "latest")
+
     def finish(self, state: TrainState, step: int) -> None:
-        """Stopped at `step` (stop_after or the end): a mid-window latest checkpoint; closes the managers."""
+        """Stopped at `step` (stop_after or the end): a mid-window latest checkpoint (and any pending
+        best); closes the managers."""
         if step < self.cfg.num_steps and self.history["eval_steps"][-1:] != [step]:
-            _save(self.mgr_latest, state, {**self.history, "window": np.concatenate(self.window).tolist()})
+            self.save(state, {**self.history, "window": np.concatenate(self.window).tolist()})
+        elif self.pending_best is not None or (self.history["eval_steps"][-1:] == [step]
+                                               and not self.checkpoint_due(step)):
+            self.save(state)  # stopped on an evaluation between checkpoint steps
         self.mgr_latest.close()
         self.mgr_best.close()
 
@@ -261,7 +282,8 @@ def train_policy(
         bar.set_postfix(loss=f"{losses.mean():.4f}", sps=f"{n / dt:.1f}")
         if step == next_eval:
             val = run.evaluated(state, step, trainer.val_loss(state, data) if run.has_val else None)
-            run.write(metrics_out(), out_dir / "metrics.json", "metrics")
+            if run.checkpoint_due(step):
+                run.write(metrics_out(), out_dir / "metrics.json", "metrics")
             bar.set_postfix(loss=f"{run.history['train_loss'][-1]:.4f}", val=f"{val:.4f}", sps=f"{n / dt:.1f}")
     run.finish(state, step)
     bar.close()

@@ -95,3 +95,29 @@ def test_group_killed_between_the_models_saves(data, tmp_path, monkeypatch):
         metrics = train_group(paths, outs, [cfg] * 2, keys, progress=False)
         for i in range(2):
             assert_consistent(outs[i], metrics[i], refs[i], tmp_path / f"ref{i}", atol=2e-5)
+
+
+def test_checkpoints_every_two_evaluations(data, tmp_path, monkeypatch):
+    """checkpoint_every = 2 evaluations: the same policy and metrics as writing at every evaluation,
+    writes only at steps 4 and 6 (an improvement at step 2 held on the device until 4), and a kill
+    at any of those writes resumes to the same result."""
+    root, paths = data
+    key = jax.random.PRNGKey(3)
+    ref = train_policy(paths[0], tmp_path / "ref", PolicyConfig(**CFG), key, progress=False)
+    cfg = PolicyConfig(**{**CFG, "checkpoint_every": 4})
+    seen = kill_at(monkeypatch, 0)
+    sparse = train_policy(paths[0], tmp_path / "sparse", cfg, key, progress=False)
+    kinds = [w for w, _ in seen]
+    assert kinds.count("latest") == 2 and kinds.count("metrics") == 3  # at 4, at 6, and the end
+    assert_consistent(tmp_path / "sparse", sparse, ref, tmp_path / "ref")
+    assert sparse["train_loss"] == ref["train_loss"]
+    for n in range(2, len(seen) + 1):
+        out = tmp_path / f"k{n}"
+        kill_at(monkeypatch, n)
+        with pytest.raises(Killed):
+            train_policy(paths[0], out, cfg, key, progress=False)
+        monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
+        metrics = train_policy(paths[0], out, cfg, key, progress=False)
+        assert_consistent(out, metrics, ref, tmp_path / "ref")
+    with pytest.raises(Exception, match="checkpoint_every"):
+        PolicyConfig(**{**CFG, "checkpoint_every": 3})

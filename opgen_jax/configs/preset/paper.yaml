@@ -6,5 +6,7 @@ augment:
   num_points: 20000
 policy:
   num_steps: 100000
+  # the ~1.3 GB state written every 10 evaluations, not every one (policy/config.py)
+  checkpoint_every: 10000
 eval:
   n_starts: 100
