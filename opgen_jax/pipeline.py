@@ -30,7 +30,15 @@ from opgen_jax.renderers import (
     make_simulator,
     warp_device,
 )
-from opgen_jax.rundir import RunDir, config_key, load_task, resolve_run_dir, run_stage
+from opgen_jax.rundir import (
+    RunDir,
+    config_key,
+    eval_folder,
+    eval_paths,
+    load_task,
+    resolve_run_dir,
+    run_stage,
+)
 from opgen_jax.rundir import file_key as _file_key
 from opgen_jax.stages import (
     dataset_contact_sheet,
@@ -419,9 +427,11 @@ class Pipeline:
             self.generate()  # GGMP plans on the generated model instead of learning a policy
         if self.cfg.eval.simulator == "nerf":
             self.sim_field()
-        run_stage(self.run, "eval", self.keys["eval"], ["eval/results.json", "eval/rollouts.npz"], self._evaluate,
-                  log=self.log)
-        return json.loads((self.run.root / "eval" / "results.json").read_text())
+        # one folder (and one cached stage) per simulator: eval/ for the GT renderer, eval_nerf/
+        sim = self.cfg.eval.simulator
+        outputs = list(eval_paths(sim))
+        run_stage(self.run, eval_folder(sim), self.keys["eval"], outputs, self._evaluate, log=self.log)
+        return json.loads((self.run.root / outputs[0]).read_text())
 
     def sim_field(self):
         """The paper's visual simulator: a field fitted to the full ground-truth scan (~600 views
@@ -460,11 +470,12 @@ class Pipeline:
         res = evaluate_policy(policy_fn, self.task, ecfg, _key(self.cfg, "eval"), simulator=sim,
                               T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics, rollouts=rollouts)
         # what the report's videos show, so that it needs no simulator of its own
-        record_rollouts(self.run.artefact("rollouts"), rollouts, sim, self.task.bottleneck)
+        results_path, rollouts_path = eval_paths(self.cfg.eval.simulator)
+        record_rollouts(self.run.path(rollouts_path), rollouts, sim, self.task.bottleneck)
         out = {"task": self.cfg.task.name, "method": self.cfg.method, "generator": generator_name(self.cfg),
                "variant": self.cfg.atg.variant, "seed": self.cfg.seed, **res,
                "timings": {**(res.get("timings") or {}), "stages": dict(self.run.timings)}}
-        write_json(out, self.run.path("eval", "results.json"))
+        write_json(out, self.run.path(results_path))
 
     def ggmp_policy(self, demo):
         """GGMP (paper §IV): start pose by render-and-compare against the generated field, a plan

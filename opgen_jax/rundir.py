@@ -69,6 +69,19 @@ ARTEFACTS = {
 }
 
 
+def eval_folder(simulator: str = "gt") -> str:
+    """The evaluation's folder for a visual simulator: `eval` for the GT renderer (the default),
+    `eval_<simulator>` otherwise, so that both simulators' results of one policy stand side by side
+    (each its own cached stage)."""
+    return "eval" if simulator == "gt" else f"eval_{simulator}"
+
+
+def eval_paths(simulator: str = "gt") -> tuple[str, str]:
+    """(results.json, rollouts.npz) of `simulator`'s evaluation, relative to the run folder."""
+    d = eval_folder(simulator)
+    return f"{d}/results.json", f"{d}/rollouts.npz"
+
+
 def resolve_run_dir(cfg: OpgenConfig, method: str = "demo") -> Path:
     """`cfg.run_dir`, or `runs/<task>-<method>-<timestamp>` when unset."""
     if cfg.run_dir:

@@ -216,17 +216,35 @@ def test_eval_in_the_full_scan_field_simulator(reference, tmp_path):
     ref, _, _ = reference
     run = tmp_path / "run"
     shutil.copytree(ref, run)
+    gt_before = (run / "eval" / "results.json").read_text()
     out = opgen_run(run, "eval.simulator=nerf")
     for stage in ("generate", "atg", "dataset", "policy"):
         assert f"[{stage}] reusing" in out, stage
-    assert "[simfield] running" in out and "[eval] running" in out
-    res = json.loads((run / "eval" / "results.json").read_text())
+    assert "[simfield] running" in out and "[eval_nerf] running" in out
+    # the field's evaluation stands beside the GT renderer's, which it leaves as it was
+    res = json.loads((run / "eval_nerf" / "results.json").read_text())
     assert res["simulator"] == "nerf" and res["narrow"]["n"] == 2 and res["omni"]["n"] == 2
+    assert (run / "eval_nerf" / "rollouts.npz").exists()
+    assert (run / "eval" / "results.json").read_text() == gt_before
+    assert json.loads(gt_before)["simulator"] == "gt"
     sim = json.loads((run / "sim" / "metrics.json").read_text())
     # a field of the true object's full scan reproduces the demo's own GT frames (the oracle)
     assert sim["psnr_demo_frames"] > 20.0, sim
     again = opgen_run(run, "eval.simulator=nerf")
-    assert "[simfield] reusing" in again and "[eval] reusing" in again
+    assert "[simfield] reusing" in again and "[eval_nerf] reusing" in again
+    gt_again = opgen_run(run)
+    assert "[eval] reusing" in gt_again
+    # the run report shows both; the tables keep the simulators apart
+    report = (run / "report" / "report.md").read_text()
+    assert "visual simulator: ground-truth renderer" in report and "visual simulator: full-scan radiance field" in report
+    from opgen_jax.report.report import write_table_report
+    from opgen_jax.report.runs import scan_runs
+
+    runs, _ = scan_runs(tmp_path)
+    assert sorted((r["name"], r["simulator"]) for r in runs) == [("run", "gt"), ("run [nerf]", "nerf")]
+    table = write_table_report(tmp_path, figures=False, videos=0).read_text()
+    assert "## Table I: success from Narrow and Omni starts — simulator: full-scan radiance field" in table
+    assert "## Table I: success from Narrow and Omni starts — simulator: ground-truth renderer" in table
 
 
 def test_ggmp_reuses_generation_and_evaluates(reference, tmp_path):

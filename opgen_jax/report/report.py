@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from opgen_jax.evaluate.config import SIMULATORS
 from opgen_jax.io import atomic_path
 from opgen_jax.report.atg_stats import atg_stats_section
 from opgen_jax.report.runs import (
@@ -28,7 +29,9 @@ from opgen_jax.report.tables import (
     timings_table,
     total_table,
 )
-from opgen_jax.rundir import ARTEFACTS
+from opgen_jax.rundir import ARTEFACTS, eval_paths
+
+SIMULATOR_NAMES = {"gt": "ground-truth renderer", "nerf": "full-scan radiance field"}
 
 __all__ = ["write_run_report", "write_table_report", "collect_results", "scan_runs", "collection_seconds",
            "GRID_GENERATORS", "SCAN_VIEWS_PER_S", "grid_viewpoints"]
@@ -65,15 +68,21 @@ def write_run_report(run_dir: str | os.PathLike, *, videos: int = 2) -> Path:
         except Exception as e:  # a video never sinks the report
             lines += [f"(rollout videos not made: {type(e).__name__}: {e})", ""]
     cfg = root / "config.yaml"
-    res_path = root / "eval" / "results.json"
-    if res_path.exists():
+    for sim in SIMULATORS:  # eval/ (GT renderer), eval_nerf/ (the paper's full-scan field)
+        res_path = root / eval_paths(sim)[0]
+        if not res_path.exists():
+            continue
         try:
             res = json.loads(res_path.read_text())
             table = results_table([res])
-            sim_name = {"gt": "ground-truth renderer", "nerf": "full-scan radiance field"}.get(
-                res.get("simulator", "gt"), str(res.get("simulator")))
-        except (ValueError, KeyError, TypeError) as e:
-            table, sim_name = f"(eval/results.json unreadable: {type(e).__name__}: {e})", "?"
+            shown = res.get("simulator", sim)
+            sim_name = SIMULATOR_NAMES.get(shown, str(shown))
+            if shown == "nerf" and (root / ARTEFACTS["sim_metrics"]).exists():
+                psnr = json.loads((root / ARTEFACTS["sim_metrics"]).read_text()).get("psnr_demo_frames")
+                if isinstance(psnr, (int, float)):
+                    sim_name += f", {psnr:.1f} dB PSNR on the demo frames"
+        except (ValueError, KeyError, TypeError, AttributeError) as e:
+            table, sim_name = f"({eval_paths(sim)[0]} unreadable: {type(e).__name__}: {e})", "?"
         lines += [f"## Closed-loop success (visual simulator: {sim_name})", "",
                   "Success: the EEF within 1 cm of the bottleneck when the policy commands the skill. "
                   "Intervals are 95% Wilson score intervals. 'physical': the skill replayed in MuJoCo "
@@ -205,31 +214,35 @@ def write_table_report(
     lines = [f"# Results: {root.name}", "", f"{len(runs)} runs read, {len(skipped)} skipped.", ""]
     coll = mean_by_column(runs, collection_seconds)
     stage = mean_by_column(runs, demo_stage_seconds)
-    lines += ["## Table I: success from Narrow and Omni starts", "",
-              "Success % of closed-loop rollouts in the visual simulator (the EEF within 1 cm of the "
-              "bottleneck when the policy commands the skill), `sr [95% Wilson interval] successes/n`. "
-              "Each cell pools the runs (seeds) of a task and method: successes and n are summed and "
-              "the interval is recomputed from the sums. **Average** pools all tasks of a column "
-              "(the mean over tasks when every task has the same n); † marks a column missing some tasks. "
-              "OP-Gen runs with a generator other than the default `hull` get their own column; ATG "
-              "ablation variants are in Table II only. – : no runs.", "",
-              table1(results, coll, stage), "",
-              "*Data collection time*: robot time of the one demonstration (frames / fps), averaged over "
-              "the column's runs; for UB plus the full scan, estimated at "
-              f"{SCAN_VIEWS_PER_S} views/s (the paper's 90 s for UB against 10 s for a demonstration, i.e. "
-              "~80 s for ~600 views). *Demo stage, compute*: wall-clock seconds of the scripted demo stage.", "",
-              "### Narrow and Omni together (the paper's Total Average)", "", total_table(results), ""]
-    lines += ["## Table II: anchored trajectory generation variants (method op_gen)", "",
-              "Simulated to-go distance: EEF to bottleneck where the rollout stopped, per run the mean "
-              "over its Narrow and Omni rollouts; mean ± sample std over runs (tasks × seeds). Success: "
-              "all rollouts of the variant pooled, Wilson interval from the summed counts.", "",
-              table2(results), ""]
+    sims = [m for m in SIMULATORS if any(r["simulator"] == m for r in runs)] or ["gt"]
+    for sim in sims:
+        res_sim = [r["results"] for r in runs if r["simulator"] == sim]
+        where = "" if len(sims) == 1 else f" — simulator: {SIMULATOR_NAMES[sim]}"
+        lines += [f"## Table I: success from Narrow and Omni starts{where}", "",
+                  "Success % of closed-loop rollouts in the visual simulator (the EEF within 1 cm of the "
+                  "bottleneck when the policy commands the skill), `sr [95% Wilson interval] successes/n`. "
+                  "Each cell pools the runs (seeds) of a task and method: successes and n are summed and "
+                  "the interval is recomputed from the sums. **Average** pools all tasks of a column "
+                  "(the mean over tasks when every task has the same n); † marks a column missing some tasks. "
+                  "OP-Gen runs with a generator other than the default `hull` get their own column; ATG "
+                  "ablation variants are in Table II only. – : no runs.", "",
+                  table1(res_sim, coll, stage), "",
+                  "*Data collection time*: robot time of the one demonstration (frames / fps), averaged over "
+                  "the column's runs; for UB plus the full scan, estimated at "
+                  f"{SCAN_VIEWS_PER_S} views/s (the paper's 90 s for UB against 10 s for a demonstration, i.e. "
+                  "~80 s for ~600 views). *Demo stage, compute*: wall-clock seconds of the scripted demo stage.", "",
+                  "### Narrow and Omni together (the paper's Total Average)", "", total_table(res_sim), ""]
+        lines += [f"## Table II: anchored trajectory generation variants (method op_gen){where}", "",
+                  "Simulated to-go distance: EEF to bottleneck where the rollout stopped, per run the mean "
+                  "over its Narrow and Omni rollouts; mean ± sample std over runs (tasks × seeds). Success: "
+                  "all rollouts of the variant pooled, Wilson interval from the summed counts.", "",
+                  table2(res_sim), ""]
     notes = []
     if figures:
         from opgen_jax.report.scatter import plot_ssim_vs_success, ssim_success_points
 
         try:
-            pts = ssim_success_points(runs)
+            pts = ssim_success_points([r for r in runs if r["simulator"] == sims[0]])
             p = plot_ssim_vs_success(pts, assets / "ssim_vs_success.png")
             lines += ["## Fig. 6: SSIM vs success", "",
                       f"{len(pts)} runs with generation metrics. x: object-masked SSIM of the generated object "
@@ -258,7 +271,8 @@ def write_table_report(
         from opgen_jax.report.video import rollout_videos
 
         prio = {m: i for i, m in enumerate(("op_gen", "ub") + tuple(m for m in METHOD_ORDER if m not in ("op_gen", "ub")))}
-        cands = sorted((r for r in runs if (r["path"] / ARTEFACTS["rollouts"]).exists()),
+        cands = sorted((r for r in runs if r["name"] == _rel(r["path"], root)  # a run once, its eval/ rollouts
+                        and (r["path"] / ARTEFACTS["rollouts"]).exists()),
                        key=lambda r: (prio.get(r["results"]["method"], 99), r["name"]))
         made = []
         for r in cands[:videos]:

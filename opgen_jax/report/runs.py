@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from opgen_jax.evaluate.config import SIMULATORS
 from opgen_jax.report.tables import SETS, table1_column
-from opgen_jax.rundir import ARTEFACTS
+from opgen_jax.rundir import ARTEFACTS, eval_folder, eval_paths
 
 __all__ = ["collect_results", "scan_runs", "collection_seconds", "demo_stage_seconds", "mean_by_column",
            "SCAN_VIEWS_PER_S"]
@@ -17,6 +18,7 @@ __all__ = ["collect_results", "scan_runs", "collection_seconds", "demo_stage_sec
 # The Upper Bound's extra data: a full scan. The paper gives 90 s of data collection for UB against
 # 10 s for a demonstration (Table I), i.e. ~80 s for a ~600-view scan: ~7.5 views per second.
 SCAN_VIEWS_PER_S = 7.5
+EVAL_FOLDERS = tuple(eval_folder(s) for s in SIMULATORS)
 
 
 def _rel(p: Path, root: Path) -> str:
@@ -66,7 +68,7 @@ def _run_dirs(root: Path) -> set[Path]:
         d = Path(dirpath)
         if "config.yaml" in filenames:
             found.add(d)
-        if d.name == "eval" and "results.json" in filenames and d != root:
+        if d.name in EVAL_FOLDERS and "results.json" in filenames and d != root:
             found.add(d.parent)
     return found
 
@@ -74,32 +76,20 @@ def _run_dirs(root: Path) -> set[Path]:
 def scan_runs(runs_dir: str | os.PathLike) -> tuple[list[dict], list[tuple[str, str]]]:
     """Finds the run directories below `runs_dir` and reads what the report needs.
 
-    A run directory is one holding `eval/results.json` or `config.yaml` (hidden folders such as
-    hydra's `.hydra/` are ignored; symbolic links to run folders are followed). Runs whose results are missing, unreadable or invalid are
-    skipped, with the reason.
+    A run directory is one holding `eval/results.json`, `eval_nerf/results.json` or `config.yaml`
+    (hidden folders such as hydra's `.hydra/` are ignored; symbolic links to run folders are
+    followed). A run evaluated in both simulators gives two entries (the second named
+    `<run> [nerf]`). Results that are missing, unreadable or invalid are skipped, with the reason.
 
     Returns:
-      (runs, skipped): runs are dicts {path, name, results, metrics (generation/metrics.json or
-      None)}; skipped are (relative path, reason).
+      (runs, skipped): runs are dicts {path, name, results, simulator ("gt" or "nerf"), metrics
+      (generation/metrics.json or None)}; skipped are (relative path, reason).
     """
     root = Path(runs_dir)
     cands = _run_dirs(root)
     runs, skipped = [], []
     for d in sorted(cands):
         rel = _rel(d, root)
-        rp = d / "eval" / "results.json"
-        if not rp.exists():
-            skipped.append((rel, "no eval/results.json (unfinished run?)"))
-            continue
-        try:
-            res = json.loads(rp.read_text())
-        except (OSError, UnicodeDecodeError, ValueError) as e:
-            skipped.append((rel, f"eval/results.json unreadable: {type(e).__name__}: {e}"))
-            continue
-        why = _validate(res)
-        if why:
-            skipped.append((rel, why))
-            continue
         metrics = None
         mp = d / "generation" / "metrics.json"
         if mp.exists():
@@ -107,7 +97,29 @@ def scan_runs(runs_dir: str | os.PathLike) -> tuple[list[dict], list[tuple[str, 
                 metrics = json.loads(mp.read_text())
             except (OSError, UnicodeDecodeError, ValueError):
                 metrics = None  # the tables do not need it; the scatter just loses the point
-        runs.append({"path": d, "name": rel, "results": res, "metrics": metrics if isinstance(metrics, dict) else None})
+        found = False
+        # one entry per simulator the run was evaluated in (eval/ = GT renderer, eval_nerf/ = field)
+        for sim in SIMULATORS:
+            name = rel if sim == "gt" else f"{rel} [{sim}]"
+            rp = d / eval_paths(sim)[0]
+            if not rp.exists():
+                continue
+            found = True
+            try:
+                res = json.loads(rp.read_text())
+            except (OSError, UnicodeDecodeError, ValueError) as e:
+                skipped.append((name, f"{eval_paths(sim)[0]} unreadable: {type(e).__name__}: {e}"))
+                continue
+            why = _validate(res)
+            if why:
+                skipped.append((name, why))
+                continue
+            if sim != "gt":
+                res = {**res, "simulator": sim}
+            runs.append({"path": d, "name": name, "results": res, "simulator": res.get("simulator", "gt"),
+                         "metrics": metrics if isinstance(metrics, dict) else None})
+        if not found:
+            skipped.append((rel, "no eval/results.json (unfinished run?)"))
     return runs, skipped
 
 

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 __all__ = ["markdown_table", "timings_table", "results_table", "format_sr", "wilson_cell", "table1", "table2",
            "total_table", "pooled", "run_distance", "table1_column", "METHOD_ORDER", "VARIANT_ORDER"]
 
-STAGE_ORDER = ("demo", "generate", "atg", "dataset", "policy", "simfield", "eval", "report")
+STAGE_ORDER = ("demo", "generate", "atg", "dataset", "policy", "simfield", "eval", "eval_nerf", "report")
 STAGE_NAMES = {
     "demo": "data collection (scripted demo)",
     "generate": "3D generation (views + field + mesh)",
@@ -16,6 +16,7 @@ STAGE_NAMES = {
     "policy": "policy training",
     "simfield": "simulator field (full GT scan, eval.simulator=nerf)",
     "eval": "closed-loop evaluation",
+    "eval_nerf": "closed-loop evaluation (full-scan field simulator)",
     "report": "report",
 }
 
@@ -51,7 +52,9 @@ def format_sr(s: dict) -> str:
 
 
 def results_table(results: Sequence[dict]) -> str:
-    """One row per run: success (Wilson 95% interval), to-go distance, collisions, physics."""
+    """One row per run: success (Wilson 95% interval), to-go distance, collisions, physics; with a
+    simulator column when the results come from more than one simulator."""
+    sims = {r.get("simulator", "gt") for r in results}
     rows = []
     for r in results:
         for which in ("narrow", "omni"):
@@ -59,11 +62,14 @@ def results_table(results: Sequence[dict]) -> str:
             if not s:
                 continue
             phys = s.get("physical_successes")
-            rows.append((r.get("task"), r.get("method"), r.get("variant"), which, f"{s['successes']}/{s['n']}",
-                         format_sr(s), f"{100 * s['dist_mean']:.1f} cm", s.get("collisions", ""),
-                         "" if phys is None else f"{phys}/{s['n']}"))
-    return markdown_table(("task", "method", "variant", "starts", "successes", "success [95% CI]",
-                           "to-go", "collisions", "physical"), rows, align="lllllrrrr")
+            rows.append((r.get("task"), r.get("method"), r.get("variant"))
+                        + ((r.get("simulator", "gt"),) if len(sims) > 1 else ())
+                        + (which, f"{s['successes']}/{s['n']}",
+                           format_sr(s), f"{100 * s['dist_mean']:.1f} cm", s.get("collisions", ""),
+                           "" if phys is None else f"{phys}/{s['n']}"))
+    extra = ("simulator",) if len(sims) > 1 else ()
+    return markdown_table(("task", "method", "variant") + extra + ("starts", "successes", "success [95% CI]",
+                          "to-go", "collisions", "physical"), rows, align="lll" + "l" * len(extra) + "llrrrr")
 
 
 # --- the paper's Tables I and II, aggregated over runs ----------------------------------------
