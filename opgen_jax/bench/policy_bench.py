@@ -229,9 +229,40 @@ def group_table(res: dict) -> str:
     return "\n".join(lines)
 
 
+def rows_from_files(paths) -> list[dict]:
+    """Grouped-benchmark rows from `--out` JSON files ({"rows": [...]}) or logs with one JSON row per line."""
+    rows = []
+    for p in paths:
+        text = Path(p).read_text()
+        try:
+            obj = json.loads(text)
+            found = obj.get("rows", [obj]) if isinstance(obj, dict) else obj  # a log of one row parses whole
+            rows += [dict(r, source=str(p)) for r in found]
+        except ValueError:
+            for line in text.splitlines():
+                if line.startswith("{"):
+                    rows.append(dict(json.loads(line), source=str(p)))
+    return rows
+
+
+def group_markdown(rows: list[dict]) -> str:
+    """The rows as the Performance docs' markdown table (aggregate model-steps/s, speed-up, peak memory)."""
+    from opgen_jax.report.tables import markdown_table
+
+    body = []
+    for r in rows:
+        peak = (r.get("memory") or {}).get("peak_bytes_in_use")
+        body.append((r["dtype"], r.get("formulation", "vmap"), r["M"], f"{r['model_steps_per_s']:.0f}", f"{r['speedup_vs_M1']:.2f}",
+                     "–" if not peak else f"{peak / 2**30:.1f}", str(Path(r["source"]).parent).split("results/")[-1]))
+    return markdown_table(("dtype", "formulation", "M", "model-steps/s", "× M = 1", "peak GiB", "results folder"),
+                          body, align="llrrrrl")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--small", action="store_true", help="tiny network (CPU smoke run)")
+    ap.add_argument("--table", nargs="+", metavar="FILE",
+                    help="print the markdown table of grouped rows from --out files or logs, then exit")
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--batch-sizes", type=int, nargs="+", default=[64, 256])
     ap.add_argument("--bf16", action="store_true")
@@ -243,6 +274,9 @@ def main():
     ap.add_argument("--variants", nargs="*", help=f"time the lone step's candidate fusions {VARIANTS}")
     ap.add_argument("--out", help="write the JSON result here")
     args = ap.parse_args()
+    if args.table:
+        print(group_markdown(rows_from_files(args.table)))
+        return
     kw = dict(SMALL) if args.small else {}
     if args.variants is not None:
         res = bench_step_variants(tuple(args.variants) or VARIANTS, args.dtypes[0], args.batch_sizes[0], args.steps,
