@@ -57,21 +57,38 @@ def step_angles(wxyz):
 
 
 @jax.jit
-def _jitter(wxyz):
-    """Angle of each interior orientation from the midpoint SLERP of its neighbours, `(n - 2,)`.
+def _jitter(prev, mid, nxt):
+    """Angle of each orientation `mid` from the midpoint SLERP of its neighbours `prev`, `nxt`
+    (`(n, 4)` wxyz each), `(n,)`.
 
     Second order in the step for a smooth orientation profile; of the order of the perturbation
     for one perturbed independently at every point (`mp_vrf`).
     """
-    R0, R1, R2 = jaxlie.SO3(wxyz[:-2]), jaxlie.SO3(wxyz[1:-1]), jaxlie.SO3(wxyz[2:])
-    mid = R0 @ jaxlie.SO3.exp(0.5 * (R0.inverse() @ R2).log())
-    return jnp.linalg.norm((mid.inverse() @ R1).log(), axis=-1)
+    R0, R1, R2 = jaxlie.SO3(prev), jaxlie.SO3(mid), jaxlie.SO3(nxt)
+    half = R0 @ jaxlie.SO3.exp(0.5 * (R0.inverse() @ R2).log())
+    return jnp.linalg.norm((half.inverse() @ R1).log(), axis=-1)
 
 
 @jax.jit
 def _geodesic_deviation(wxyz, start, goal, u):
+    """Angle of each orientation from its episode's start-goal geodesic at fraction `u`: `(n, 4)`
+    orientations, `(n, 7)` start and goal poses per row, `(n,)` fractions."""
     R = geodesic_rotation(start, goal, u[:, None])
     return jnp.linalg.norm((R.inverse() @ jaxlie.SO3(wxyz)).log(), axis=-1)
+
+
+def _episode_rows(ends: np.ndarray, approach_points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Indices of the planned poses (each episode without its last `approach_points`) and, per
+    row, its episode's first and last planned pose: `(rows, first, last)`, episodes shorter than 2
+    left out. One gather for all episodes: their lengths differ, and a jitted call per episode
+    compiled once per length (92 of the ATG stage's 158 s at 2000 points on a CPU)."""
+    starts = np.concatenate([[0], ends[:-1]]).astype(np.int64)
+    stops = ends.astype(np.int64) - approach_points
+    keep = stops - starts >= 2
+    starts, stops = starts[keep], stops[keep]
+    lengths = stops - starts
+    rows = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops)]) if len(starts) else np.zeros(0, np.int64)
+    return rows, np.repeat(starts, lengths), np.repeat(stops - 1, lengths)
 
 
 def _pct(x: np.ndarray, q: float) -> float:
@@ -128,22 +145,22 @@ def trajectory_stats(
     d = np.linalg.norm(poses[:, 4:7] - np.asarray(bottleneck, np.float32)[4:7], axis=-1)
     near = same & (d[:-1] >= NEAR_GOAL_M[0]) & (d[:-1] <= NEAR_GOAL_M[1]) & (d[1:] >= NEAR_GOAL_M[0]) \
         & (d[1:] <= NEAR_GOAL_M[1])
-    dev, jit = [], []
-    lo = 0
-    for e in ends:
-        ep = poses[lo:int(e) - approach_points] if approach_points else poses[lo:int(e)]
-        lo = int(e)
-        if len(ep) < 2:
-            continue
-        if len(ep) >= 3:
-            jit.append(np.asarray(_jitter(jnp.asarray(ep[:, :4]))))
-        seg = np.linalg.norm(np.diff(ep[:, 4:7], axis=0), axis=-1)
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
-        u = cum / max(cum[-1], 1e-9)
-        dev.append(np.asarray(_geodesic_deviation(jnp.asarray(ep[:, :4]), jnp.asarray(ep[0]), jnp.asarray(ep[-1]),
-                                                  jnp.asarray(u, jnp.float32))))
-    dev = np.rad2deg(np.concatenate(dev)) if dev else np.zeros(0)
-    jit = np.rad2deg(np.concatenate(jit)) if jit else np.zeros(0)
+    rows, first, last = _episode_rows(ends, approach_points)
+    dev = jit = np.zeros(0)
+    if len(rows):
+        # arc-length fraction of each planned pose along its episode's planned part
+        step = np.zeros(len(poses), np.float64)
+        step[1:] = np.linalg.norm(np.diff(poses[:, 4:7].astype(np.float64), axis=0), axis=-1)
+        cum = np.cumsum(step)
+        total = cum[last] - cum[first]
+        u = ((cum[rows] - cum[first]) / np.maximum(total, 1e-9)).astype(np.float32)
+        dev = np.rad2deg(np.asarray(_geodesic_deviation(jnp.asarray(poses[rows, :4]), jnp.asarray(poses[first]),
+                                                        jnp.asarray(poses[last]), jnp.asarray(u))))
+        inner = (rows > first) & (rows < last)  # interior poses: both neighbours in the same episode
+        r = rows[inner]
+        if len(r):
+            jit = np.rad2deg(np.asarray(_jitter(jnp.asarray(poses[r - 1, :4]), jnp.asarray(poses[r, :4]),
+                                                jnp.asarray(poses[r + 1, :4]))))
     return {
         "in_view_fraction": float(np.mean(centre_in)),
         "object_in_view_fraction": float(np.mean(frac)),
