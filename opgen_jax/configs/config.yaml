@@ -6,6 +6,8 @@ defaults:
   - method: op_gen
   - generator: hull
   - preset: auto
+  # issue 15's ladder (ub, oracle, hull, hull_jitter, no_aug): one name sets method and generator
+  - rung: null
   - _self_
 
 # K, the number of anchored poses, is one number: augment.num_points. The ATG stage is asked for

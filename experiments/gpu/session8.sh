@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# The ladder of issue 15 on one GPU (docs/ladder.md): the rungs of `rung=` trained as one grouped
+# sweep (policy.group=auto: ub, oracle and hull share one vmapped program; hull_jitter, a
+# training option, is a group of its own), evaluated in the GT renderer, then the appearance-gap
+# probe on the hull rungs and, as time allows, the full-scan field simulator.
+#   bash experiments/gpu/session8.sh ladder        # background; poll with `poll`
+#   bash experiments/gpu/session8.sh poll [secs]
+#   bash experiments/gpu/session8.sh probe         # appearance gap of the hull rungs (GT views vs training views)
+#   bash experiments/gpu/session8.sh nerf [rungs]  # eval.simulator=nerf for the named rungs (default: hull ub)
+#   bash experiments/gpu/session8.sh collect       # small files into $OUT
+# STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_jitter).
+set -uo pipefail
+R=/tmp/r; mkdir -p "$R"
+S=/tmp/runs/ladder-${TASK:-mug}
+export PYTHONUNBUFFERED=1 XLA_PYTHON_CLIENT_PREALLOCATE=false
+COMMON="preset=paper task=${TASK:-mug} policy.compute_dtype=bfloat16 policy.num_steps=${STEPS:-20000}"
+case "$1" in
+  ladder)
+    setsid nohup bash -c "date -u +%s > $R/ladder.start; python3 -m opgen_jax.cli run -m rung=${RUNGS:-ub,oracle,hull,hull_jitter} \
+      $COMMON policy.group=auto hydra.sweep.dir=$S > $R/ladder.log 2>&1; echo \"exit \$?\" >> $R/ladder.log; \
+      date -u +%s > $R/ladder.end" > /dev/null 2>&1 &
+    echo "started: $S" ;;
+  poll)
+    for _ in $(seq 1 $(( ${2:-240} / 5 ))); do [ -f "$R/ladder.end" ] && break; sleep 5; done
+    tail -c 3000 "$R/ladder.log" | tr '\r' '\n' | grep -v -E '^\s*$|Warning|Delay kernel' | tail -6 ;;
+  probe)
+    for d in "$S"/rung=hull*; do
+      [ -d "$d/policy" ] || continue
+      timeout 240 python3 experiments/diagnostics/appearance_gap.py "$d" --grid "$d/report/appearance_gap.png" \
+        2>&1 | grep -v -E "Warning|Delay kernel" | tee "$d/report/appearance_gap.txt" | tail -12
+    done ;;
+  nerf)
+    for r in ${2:-hull ub}; do
+      timeout 280 python3 -m opgen_jax.cli eval rung=$r $COMMON eval.simulator=nerf "run_dir='$S/rung=$r'" 2>&1 \
+        | tr '\r' '\n' | grep -E "^\| |done in" | tail -4
+    done ;;
+  collect)
+    (cd /tmp/runs && find "$(basename "$S")" -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' \
+      -o -name '*.txt' -o -name 'appearance_gap.png' -o -name 'stops*.png' \) -size -2M -not -path '*checkpoints*' \
+      -not -path '*/.stages/*' | tar czf "$OUT/ladder.tgz" -T -)
+    tr '\r' '\n' < "$R/ladder.log" | grep -v -E "it/s\]|step/s\]|^\s*$|Warning|Delay kernel" | tail -60 > "$OUT/ladder.log"
+    ls -la "$OUT" ;;
+esac

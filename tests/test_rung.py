@@ -1,0 +1,27 @@
+"""`rung=<name>`: issue 15's ladder as one config choice that sets method, generator and options."""
+
+import pytest
+
+from opgen_jax.compose import compose_config
+from opgen_jax.errors import ConfigError
+from opgen_jax.methods import generator_name
+
+
+@pytest.mark.parametrize("rung, method, generator, jitter", [
+    ("ub", "ub", "scan", 0.0),
+    ("oracle", "op_gen", "oracle", 0.0),
+    ("hull", "op_gen", "hull", 0.0),
+    ("hull_jitter", "op_gen", "hull", 0.3),
+    ("no_aug", "no_aug", None, 0.0),
+])
+def test_each_rung_composes_its_method(rung, method, generator, jitter):
+    cfg = compose_config([f"rung={rung}", "preset=smoke"])
+    assert cfg.method == method
+    assert generator_name(cfg) == generator
+    assert cfg.policy.colour_jitter == jitter
+
+
+def test_without_a_rung_nothing_changes_and_an_unknown_rung_is_a_config_error():
+    assert compose_config(["preset=smoke"]) == compose_config(["preset=smoke", "method=op_gen", "generator=hull"])
+    with pytest.raises(ConfigError, match="rung"):
+        compose_config(["rung=top"])
