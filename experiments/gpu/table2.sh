@@ -143,7 +143,9 @@ for s in "${SS[@]}"; do
   [ -f "$RUNS/$s/report.md" ] && cp "$RUNS/$s/report.md" "$OUTD/table-$s.md"
   for d in "$RUNS/$s"/*/; do
     n=$(basename "$d")
-    [ -f "$d/eval/results.json" ] && cp "$d/eval/results.json" "$OUTD/$s-$n-results.json"
+    for e in eval eval_nerf; do  # eval/ = GT renderer, eval_nerf/ = the full-scan field
+      [ -f "$d/$e/results.json" ] && cp "$d/$e/results.json" "$OUTD/$s-$n-results.json"
+    done
   done
 done
 $PY -m opgen_jax.report.atg_stats "$RUNS/$S0" > "$OUTD/atg_stats.md" 2>&1 || true
