@@ -8,15 +8,18 @@
 #   bash experiments/gpu/session8.sh probe         # appearance gap of the hull rungs (GT views vs training views)
 #   bash experiments/gpu/session8.sh nerf [rungs]  # eval.simulator=nerf for the named rungs (default: hull ub)
 #   bash experiments/gpu/session8.sh collect       # small files into $OUT
-# STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_jitter).
+# STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_jitter),
+# PRESET (default paper), DTYPE (bfloat16), EXTRA; a CPU dry run:
+#   PRESET=smoke STEPS=20 DTYPE=float32 EXTRA="eval.n_starts=2" PYTHON=.venv/bin/python bash experiments/gpu/session8.sh ladder
 set -uo pipefail
 R=/tmp/r; mkdir -p "$R"
 S=/tmp/runs/ladder-${TASK:-mug}
 export PYTHONUNBUFFERED=1 XLA_PYTHON_CLIENT_PREALLOCATE=false
-COMMON="preset=paper task=${TASK:-mug} policy.compute_dtype=bfloat16 policy.num_steps=${STEPS:-20000}"
+COMMON="preset=${PRESET:-paper} task=${TASK:-mug} policy.compute_dtype=${DTYPE:-bfloat16} policy.num_steps=${STEPS:-20000} ${EXTRA:-}"
 case "$1" in
   ladder)
-    setsid nohup bash -c "date -u +%s > $R/ladder.start; python3 -m opgen_jax.cli run -m rung=${RUNGS:-ub,oracle,hull,hull_jitter} \
+    rm -f "$R/ladder.end"
+    setsid nohup bash -c "date -u +%s > $R/ladder.start; ${PYTHON:-python3} -m opgen_jax.cli run -m rung=${RUNGS:-ub,oracle,hull,hull_jitter} \
       $COMMON policy.group=auto hydra.sweep.dir=$S > $R/ladder.log 2>&1; echo \"exit \$?\" >> $R/ladder.log; \
       date -u +%s > $R/ladder.end" > /dev/null 2>&1 &
     echo "started: $S" ;;
@@ -26,12 +29,12 @@ case "$1" in
   probe)
     for d in "$S"/rung=hull*; do
       [ -d "$d/policy" ] || continue
-      timeout 240 python3 experiments/diagnostics/appearance_gap.py "$d" --grid "$d/report/appearance_gap.png" \
+      timeout 240 ${PYTHON:-python3} experiments/diagnostics/appearance_gap.py "$d" --grid "$d/report/appearance_gap.png" \
         2>&1 | grep -v -E "Warning|Delay kernel" | tee "$d/report/appearance_gap.txt" | tail -12
     done ;;
   nerf)
     for r in ${2:-hull ub}; do
-      timeout 280 python3 -m opgen_jax.cli eval rung=$r $COMMON eval.simulator=nerf "run_dir='$S/rung=$r'" 2>&1 \
+      timeout 280 ${PYTHON:-python3} -m opgen_jax.cli eval rung=$r $COMMON eval.simulator=nerf "run_dir='$S/rung=$r'" 2>&1 \
         | tr '\r' '\n' | grep -E "^\| |done in" | tail -4
     done ;;
   collect)

@@ -42,8 +42,8 @@ class PolicyConfig:
       num_steps: optimiser steps.
       val_fraction: fraction of episodes held out for validation (at least one if > 0).
       eval_every: validation loss (and the best-so-far choice) every this many steps.
-      checkpoint_every: write the checkpoints (best, then latest) and metrics.json every this many
-        steps and at the end; 0 = at every evaluation. A paper-scale state is ~1.3 GB, and writing
+      checkpoint_every: write the checkpoints (best, then latest) and metrics.json at the first
+        evaluation past each multiple of this many steps and at the end; 0 = at every evaluation. A paper-scale state is ~1.3 GB, and writing
         it at every evaluation cost as much time as the training between (session 6, H100): an
         improved policy found between writes is kept as a device copy until the next write. A
         killed run resumes from the last write; the numbers do not depend on this option.
@@ -128,8 +128,8 @@ class PolicyConfig:
         for name in ("batch_size", "num_steps", "eval_every", "steps_per_call", "val_max_samples"):
             if getattr(self, name) <= 0:
                 bad(name, "must be positive")
-        if self.checkpoint_every < 0 or (self.checkpoint_every and self.checkpoint_every % self.eval_every):
-            bad("checkpoint_every", f"must be 0 (every evaluation) or a multiple of eval_every={self.eval_every}")
+        if self.checkpoint_every < 0:
+            bad("checkpoint_every", "must be >= 0 (0 = at every evaluation)")
         if self.num_devices < 0:
             bad("num_devices", "must be >= 0 (0 = all local devices)")
         self.group = str(self.group)

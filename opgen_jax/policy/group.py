@@ -244,7 +244,7 @@ def train_group(
             vals = gt.val_loss(state, data) if has_val.any() else np.zeros(m)
             for i, r in enumerate(runs):
                 r.evaluated(_take(state, i), step, vals[i] if r.has_val else None)
-                if r.checkpoint_due(step):
+                if r.saved_step == step:  # metrics.json follows the checkpoints it names
                     r.write(metrics_out(r), r.out_dir / "metrics.json", "metrics")
     out = []
     for i, r in enumerate(runs):

@@ -134,6 +134,7 @@ class ModelRun:
         # Losses since the last evaluation; saved with a mid-window checkpoint so resume stays exact.
         self.window: list[np.ndarray] = [np.asarray(history.pop("window", []), np.float32)]
         self.pending_best: tuple[TrainState, dict] | None = None
+        self.saved_step = int(state.step)  # the step of the checkpoints on disk (0: none yet)
 
     def write(self, obj: dict, path: Path, what: str) -> None:
         if self.primary:
@@ -160,9 +161,11 @@ class ModelRun:
         return val
 
     def checkpoint_due(self, step: int) -> bool:
-        """Whether the evaluation at `step` writes the checkpoints (and the driver metrics.json)."""
-        every = self.cfg.checkpoint_every or self.cfg.eval_every
-        return step % every == 0 or step >= self.cfg.num_steps
+        """Whether the evaluation at `step` writes the checkpoints (and the driver metrics.json):
+        every evaluation when `checkpoint_every` is 0, else the first evaluation at or past each
+        multiple of it, and the last one."""
+        every = self.cfg.checkpoint_every
+        return not every or step >= self.cfg.num_steps or step // every > self.saved_step // every
 
     def save(self, state: TrainState, meta: dict | None = None) -> None:
         """Writes the pending best (if any), then latest with `meta` (default: the history)."""
@@ -170,15 +173,14 @@ class ModelRun:
             _save(self.mgr_best, *self.pending_best, "best")
             self.pending_best = None
         _save(self.mgr_latest, state, self.history if meta is None else meta, "latest")
+        self.saved_step = int(state.step)
 
     def finish(self, state: TrainState, step: int) -> None:
-        """Stopped at `step` (stop_after or the end): a mid-window latest checkpoint (and any pending
-        best); closes the managers."""
-        if step < self.cfg.num_steps and self.history["eval_steps"][-1:] != [step]:
-            self.save(state, {**self.history, "window": np.concatenate(self.window).tolist()})
-        elif self.pending_best is not None or (self.history["eval_steps"][-1:] == [step]
-                                               and not self.checkpoint_due(step)):
-            self.save(state)  # stopped on an evaluation between checkpoint steps
+        """Stopped at `step` (stop_after or the end): the checkpoints unless written at `step`
+        (latest mid-window with the window's losses), any pending best; closes the managers."""
+        if self.saved_step != step or self.pending_best is not None:
+            mid_window = step < self.cfg.num_steps and self.history["eval_steps"][-1:] != [step]
+            self.save(state, {**self.history, "window": np.concatenate(self.window).tolist()} if mid_window else None)
         self.mgr_latest.close()
         self.mgr_best.close()
 
@@ -282,7 +284,7 @@ def train_policy(
         bar.set_postfix(loss=f"{losses.mean():.4f}", sps=f"{n / dt:.1f}")
         if step == next_eval:
             val = run.evaluated(state, step, trainer.val_loss(state, data) if run.has_val else None)
-            if run.checkpoint_due(step):
+            if run.saved_step == step:  # metrics.json follows the checkpoints it names
                 run.write(metrics_out(), out_dir / "metrics.json", "metrics")
             bar.set_postfix(loss=f"{run.history['train_loss'][-1]:.4f}", val=f"{val:.4f}", sps=f"{n / dt:.1f}")
     run.finish(state, step)

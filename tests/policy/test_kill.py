@@ -119,5 +119,11 @@ def test_checkpoints_every_two_evaluations(data, tmp_path, monkeypatch):
         monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
         metrics = train_policy(paths[0], out, cfg, key, progress=False)
         assert_consistent(out, metrics, ref, tmp_path / "ref")
+    # not a multiple of eval_every: the first evaluation past each multiple (4 for 3), and the end
+    seen = kill_at(monkeypatch, 0)
+    odd = train_policy(paths[0], tmp_path / "odd", PolicyConfig(**{**CFG, "checkpoint_every": 3}), key, progress=False)
+    monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
+    assert [p.name for w, p in seen if w == "metrics"][:2] == ["metrics.json"] * 2 and odd["val_loss"] == ref["val_loss"]
+    assert sum(w == "latest" for w, _ in seen) == 2
     with pytest.raises(Exception, match="checkpoint_every"):
-        PolicyConfig(**{**CFG, "checkpoint_every": 3})
+        PolicyConfig(**{**CFG, "checkpoint_every": -1})
