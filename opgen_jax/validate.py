@@ -195,6 +195,8 @@ RULES: list[tuple[str, Callable, str]] = [
     ("atg.reseed_rounds", *_NONNEG), ("atg.check_points", lambda v: v >= 2, "must be >= 2"),
     ("augment.num_points", *_POS), ("augment.horizon", *_POS), ("augment.gripper_radius", *_POS),
     ("augment.oversample_fraction", _unit, "must be in [0, 1)"), ("augment.render_batch", *_POS),
+    ("augment.close_radius", lambda v: v is None or v > 0, "must be > 0 metres, or null (= augment.gripper_radius)"),
+    ("augment.densify_radius", *_NONNEG), ("augment.densify_step", *_POS),
     ("policy.lr", *_POS), ("policy.adam_eps", *_POS),
     ("policy.adam_b1", _unit, "must be in [0, 1)"), ("policy.adam_b2", _unit, "must be in [0, 1)"),
     ("policy.weight_decay", *_NONNEG), ("policy.warmup_steps", *_NONNEG),

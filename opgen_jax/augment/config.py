@@ -16,7 +16,18 @@ class AugmentConfig:
       num_points: K, data points in the dataset (the paper: 20000). The ATG stage is asked for
         exactly this many poses.
       horizon: actions per sample (the policy's prediction horizon, 4).
-      gripper_radius: a pose within this distance (m) of the bottleneck is labelled "close" (1 cm).
+      gripper_radius: a pose within this distance (m) of the bottleneck is labelled "close" (1 cm),
+        and the poses within it are the ones oversampled.
+      close_radius: None (the default) labels "close" within `gripper_radius`, as the paper. A
+        distance (m) labels "close" only the poses within it, while the oversampling keeps
+        `gripper_radius`: a policy that reproduces the labels then commands the skill inside
+        `close_radius`, with a margin to the 1 cm success criterion (docs/stops.md).
+      densify_radius: 0 (the default) keeps the ATG poses as they are. A distance (m): each
+        trajectory's steps within it of the bottleneck are subdivided (SLERP) so that none is
+        longer than `densify_step`; the dataset then holds more than `num_points` samples, the
+        added ones rendered like the others (docs/stops.md). Not applied to `no_aug` (the demo's
+        own frames: there is nothing to render the added poses with).
+      densify_step: the longest step (m) left within `densify_radius` (1 mm).
       oversample_fraction: share of the sampling mass given to near-bottleneck samples (the
         paper: under 1 % of the poses are near the bottleneck, so it oversamples them); 0 keeps
         uniform weights.
@@ -32,5 +43,8 @@ class AugmentConfig:
     horizon: int = 4
     gripper_radius: float = 0.01
     oversample_fraction: float = 0.1
+    close_radius: float | None = None
+    densify_radius: float = 0.0
+    densify_step: float = 0.001
     render_batch: int = 4096
     renderer: str = "field"

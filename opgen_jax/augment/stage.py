@@ -13,6 +13,7 @@ from tqdm.auto import tqdm
 from opgen_jax.augment.config import AugmentConfig
 from opgen_jax.augment.dataset import save_dataset
 from opgen_jax.augment.labels import action_chunks, gripper_labels, oversampling_weights
+from opgen_jax.augment.near import bottleneck_distance, densify_near, near_facts
 from opgen_jax.geometry import Cameras, Intrinsics, as_se3
 
 __all__ = ["RenderFn", "camera_poses", "render_in_batches", "build_dataset"]
@@ -69,18 +70,34 @@ def build_dataset(
       attrs: extra metadata for the store.
 
     Returns:
-      Summary: num_points, num_episodes, near_fraction (before oversampling), near_mass (after).
+      Summary: num_points, num_episodes, near_fraction (before oversampling), near_mass (after),
+      and where the labels turn on (`augment.near.near_facts`: label_onset_m, near_spacing_mm);
+      with `cfg.densify_radius` > 0 also `densified` (poses added, or why none were).
     """
     eef_poses = np.asarray(eef_poses, np.float64)
     episode_ends = np.asarray(episode_ends, np.int64)
+    extra: dict = {}
+    if cfg.densify_radius > 0:
+        if images is not None:  # the demo's own frames (no_aug): the added poses have no image
+            extra["densified"] = "not applied: the images were given (the demonstration's own frames)"
+        else:
+            k0 = len(eef_poses)
+            eef_poses, episode_ends = densify_near(eef_poses, episode_ends, bottleneck, cfg.densify_radius,
+                                                   cfg.densify_step)
+            extra["densified"] = int(len(eef_poses) - k0)
     cam = camera_poses(eef_poses, T_eef_cam)
     if images is None:
         if render_fn is None:
             raise ValueError("build_dataset needs render_fn or images")
         images = render_in_batches(render_fn, cam, intrinsics, cfg.render_batch, progress=progress)
-    g = gripper_labels(eef_poses, bottleneck, cfg.gripper_radius)
+    if cfg.close_radius is None:  # the paper's rule: "close" and "oversampled" are the same poses
+        g = gripper_labels(eef_poses, bottleneck, cfg.gripper_radius)
+        near = g > 0.5
+    else:
+        g = gripper_labels(eef_poses, bottleneck, cfg.close_radius)
+        near = bottleneck_distance(eef_poses, bottleneck) < cfg.gripper_radius
     chunks = action_chunks(eef_poses, episode_ends, g, cfg.horizon)
-    w = oversampling_weights(g > 0.5, cfg.oversample_fraction)
+    w = oversampling_weights(near, cfg.oversample_fraction)
     meta = {
         "num_points": int(len(eef_poses)),
         "horizon": int(cfg.horizon),
@@ -91,15 +108,21 @@ def build_dataset(
         "bottleneck": np.asarray(bottleneck, np.float64).tolist(),
         **(attrs or {}),
     }
+    # the options' keys only where they are on: a default store stays byte-identical to before them
+    if cfg.close_radius is not None:
+        meta["close_radius"] = float(cfg.close_radius)
+    if isinstance(extra.get("densified"), int):
+        meta["densify_radius"], meta["densify_step"] = float(cfg.densify_radius), float(cfg.densify_step)
     save_dataset(
         Path(out_path), img=np.asarray(images, np.uint8), action=chunks,
         eef_pose=eef_poses.astype(np.float32), cam_pose=cam.astype(np.float32), gripper=g,
         weight=w, episode_ends=episode_ends, attrs=meta,
     )
-    near = g > 0.5
     return {
         "num_points": int(len(eef_poses)),
         "num_episodes": int(len(episode_ends)),
         "near_fraction": float(near.mean()),
         "near_mass": float((w * near).sum() / w.sum()),
+        **near_facts(eef_poses, episode_ends, bottleneck, g),
+        **extra,
     }
