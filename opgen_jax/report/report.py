@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from opgen_jax.errors import OpgenError
 from opgen_jax.io import atomic_path
 from opgen_jax.report.atg_stats import atg_stats_section
 from opgen_jax.report.runs import (
@@ -45,8 +46,9 @@ def _rel(p: Path, root: Path) -> str:
 
 
 def write_run_report(run_dir: str | os.PathLike, *, videos: int = 2) -> Path:
-    """Writes `<run>/report/report.md`: timings, success table, generation metrics, pictures, and
-    links to the rollout videos under `<run>/report/videos/`.
+    """Writes `<run>/report/report.md`: timings, success table, where the rollouts stopped
+    (`report/stops.png`), generation metrics, pictures, and links to the rollout videos under
+    `<run>/report/videos/`.
 
     Args:
       run_dir: the run folder.
@@ -66,6 +68,7 @@ def write_run_report(run_dir: str | os.PathLike, *, videos: int = 2) -> Path:
             lines += [f"(rollout videos not made: {type(e).__name__}: {e})", ""]
     cfg = root / "config.yaml"
     res_path = root / "eval" / "results.json"
+    res = None
     if res_path.exists():
         try:
             res = json.loads(res_path.read_text())
@@ -74,10 +77,12 @@ def write_run_report(run_dir: str | os.PathLike, *, videos: int = 2) -> Path:
                 res.get("simulator", "gt"), str(res.get("simulator")))
         except (ValueError, KeyError, TypeError) as e:
             table, sim_name = f"(eval/results.json unreadable: {type(e).__name__}: {e})", "?"
+            res = None
         lines += [f"## Closed-loop success (visual simulator: {sim_name})", "",
                   "Success: the EEF within 1 cm of the bottleneck when the policy commands the skill. "
                   "Intervals are 95% Wilson score intervals. 'physical': the skill replayed in MuJoCo "
                   "from where the policy stopped achieved the task.", "", table, ""]
+    lines += _stops_section(root, res if isinstance(res, dict) else None, out.parent, res_path.exists())
     timings = root / "timings.json"
     if timings.exists():
         lines += ["## Computing statistics", "", timings_table(json.loads(timings.read_text())), ""]
@@ -109,6 +114,56 @@ def write_run_report(run_dir: str | os.PathLike, *, videos: int = 2) -> Path:
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(lines))
     return out
+
+
+STOPS_TEXT = ("To-go distance (EEF to bottleneck) where the policy commanded the skill; the paper's success "
+              "is under 1 cm (dashed line). Distances are of the rollouts that closed; shares are of all "
+              "rollouts (one that never closed, stopped by the step limit, is within no distance), so "
+              "'< 1 cm' is the success rate.")
+
+
+def _dataset_label_line(root: Path) -> list[str]:
+    """The dataset's measured label onset and pose spacing (dataset/summary.json), where recorded."""
+    try:
+        s = json.loads((root / "dataset" / "summary.json").read_text())
+        on, sp = s["label_onset_m"], s["near_spacing_mm"]
+        if on["median"] is None:
+            return [f"Dataset labels: no trajectory's gripper label turns on ({on['never']} trajectories).", ""]
+        text = (f"Dataset labels: a trajectory's gripper label first turns on a median {100 * on['median']:.2f} cm "
+                f"from the bottleneck (min {100 * on['min']:.2f}, max {100 * on['max']:.2f}; {on['episodes']} "
+                "trajectories")
+        text += f", {on['never']} never)" if on["never"] else ")"
+        if sp["median"] is not None:
+            text += (f"; poses within {100 * sp['radius_m']:g} cm of it are a median {sp['median']:.2f} mm apart "
+                     f"(max {sp['max']:.2f} mm)")
+        extra = s.get("densified")
+        if extra is not None:
+            text += f"; densified: {extra if isinstance(extra, str) else f'{extra} poses added'}"
+        return [text + ".", ""]
+    except (OSError, ValueError, KeyError, TypeError):  # absent, or written before the measurement
+        return []
+
+
+def _stops_section(root: Path, res: dict | None, report_dir: Path, results_exist: bool) -> list[str]:
+    """"Where rollouts stop": the histogram of the to-go distances at the close command per start set,
+    their summary table, and the dataset's label onset; a note where the results cannot give them."""
+    from opgen_jax.report.stops import plot_stop_distances, stop_summaries, stop_table, stops_note
+
+    lines = ["## Where rollouts stop", ""]
+    note = "eval/results.json unreadable (above)" if res is None and results_exist else stops_note(res)
+    if note is not None:
+        return lines + [f"({note})", ""] + _dataset_label_line(root)
+    try:
+        summ = stop_summaries(res)
+    except (OpgenError, ValueError, TypeError) as e:  # malformed per-rollout lists: a note, not a crash
+        return lines + [f"(stop distances unreadable: {type(e).__name__}: {e})", ""] + _dataset_label_line(root)
+    lines += [STOPS_TEXT, "", stop_table([([w], summ[w]) for w in SETS if w in summ]), ""]
+    try:
+        png = plot_stop_distances({root.name: res}, report_dir / "stops.png")
+        lines += [f"![Where rollouts stop]({_rel(png, report_dir)})", ""]
+    except Exception as e:  # a figure never sinks the report
+        lines += [f"(stop histogram not drawn: {type(e).__name__}: {e})", ""]
+    return lines + _dataset_label_line(root)
 
 
 def grid_viewpoints(demo):
@@ -175,6 +230,39 @@ def _rendering_grid(task: str, runs: list[dict], path: Path) -> Path | None:
     return path
 
 
+def _stops_table_section(runs: list[dict], assets: Path | None, root: Path, notes: list[str]) -> list[str]:
+    """"Where rollouts stop" for a folder of runs: the summary per run and start set, and one figure
+    comparing them (the share closed within x cm), in `assets` (None: no figure)."""
+    from opgen_jax.report.stops import plot_stop_cdf, stop_summaries, stop_table, stops_note
+
+    rows, have, lacking = [], {}, []
+    for r in runs:
+        if stops_note(r["results"]) is not None:
+            lacking.append(r["name"])
+            continue
+        try:
+            summ = stop_summaries(r["results"])
+        except (OpgenError, ValueError, TypeError) as e:  # malformed per-rollout lists
+            notes.append(f"stop distances of {r['name']} unreadable: {type(e).__name__}: {e}")
+            continue
+        have[r["name"]] = r["results"]
+        rows += [([r["name"], w], summ[w]) for w in SETS if w in summ]
+    lines = ["## Where rollouts stop", ""]
+    if not have:
+        return lines + ["(no run has per-rollout distances in its eval/results.json; re-run `opgen evaluate`)", ""]
+    lines += [STOPS_TEXT, "", stop_table(rows, first=("run", "starts")), ""]
+    if lacking:
+        lines += [f"Without per-rollout distances (results written before them): {', '.join(lacking)}.", ""]
+    if assets is not None:
+        try:
+            png = plot_stop_cdf(have, assets / "stops_cdf.png")
+            lines += ["Share of each run's rollouts that closed within x cm (the height at the dashed 1 cm line "
+                      "is the success rate).", "", f"![Where rollouts stop]({_rel(png, root)})", ""]
+        except Exception as e:  # a figure never sinks the tables
+            notes.append(f"stop-distance figure not drawn: {type(e).__name__}: {e}")
+    return lines
+
+
 def write_table_report(
     runs_dir: str | os.PathLike,
     *,
@@ -183,11 +271,13 @@ def write_table_report(
     rollouts_per_video: int = 2,
     video_sets: tuple[str, ...] = ("omni",),
 ) -> Path:
-    """Writes `<runs_dir>/report.md`: the paper's Table I and II, Fig. 6 and Fig. 5, rollout videos.
+    """Writes `<runs_dir>/report.md`: the paper's Table I and II, where the rollouts stopped, Fig. 6
+    and Fig. 5, rollout videos.
 
     Args:
       runs_dir: a folder of run directories (a sweep's output; nested folders are searched).
-      figures: draw the SSIM-vs-success scatter and the rendering grids (PNG, `<runs_dir>/report/`).
+      figures: draw the SSIM-vs-success scatter, the stop-distance comparison and the rendering
+        grids (PNG, `<runs_dir>/report/`).
       videos: at most this many runs (OP-Gen first, then UB, then the others) get rollout videos,
         of the rollouts their evaluation recorded (eval/rollouts.npz); 0 for none.
       rollouts_per_video: rollouts (one MP4 each) per chosen run and start set.
@@ -225,6 +315,7 @@ def write_table_report(
               "all rollouts of the variant pooled, Wilson interval from the summed counts.", "",
               table2(results), ""]
     notes = []
+    lines += _stops_table_section(runs, assets if figures else None, root, notes)
     if figures:
         from opgen_jax.report.scatter import plot_ssim_vs_success, ssim_success_points
 
