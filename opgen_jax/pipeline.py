@@ -90,7 +90,7 @@ class Pipeline:
         k_gen = config_key(k_demo, gen, cfg.generator if gen else None, cfg.nerf if gen else None, cfg.mesh_resolution)
         # K is augment.num_points; the ATG stage runs with it whatever atg.num_points says
         k_atg = config_key(k_gen, cfg.sdf, self.atg_cfg(), cfg.task)
-        k_data = config_key(k_atg, cfg.augment, self.spec)
+        k_data = config_key(k_atg, cfg.augment.cache_key_part(), self.spec)
         # policy.group and checkpoint_every schedule the training and its writes only (the same
         # policy either way): not in the key
         k_policy = config_key(k_data if not cfg.dataset else _file_key(cfg.dataset),

@@ -48,3 +48,14 @@ class AugmentConfig:
     densify_step: float = 0.001
     render_batch: int = 4096
     renderer: str = "field"
+
+    def cache_key_part(self) -> dict:
+        """The fields that make the dataset stage's cache key (`rundir.config_key` of this dict
+        equals that of the config itself, the fields as a dict either way). The near-bottleneck
+        options are left out while they are off (`close_radius` None, `densify_radius` 0, and
+        `densify_step` with it), so a run folder made before they existed keeps its key and is
+        not re-run: its outputs are what these defaults make."""
+        off = {"close_radius"} if self.close_radius is None else set()
+        if self.densify_radius == 0:
+            off |= {"densify_radius", "densify_step"}
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in off}

@@ -149,3 +149,22 @@ def test_options_are_range_checked(field, value, needle):
     validate_config(dataclasses.replace(cfg, augment=AugmentConfig(close_radius=0.005, densify_radius=0.02)), "augment")
     with pytest.raises(ConfigError, match=needle):
         validate_config(dataclasses.replace(cfg, augment=dataclasses.replace(AugmentConfig(), **{field: value})), "augment")
+
+
+def test_default_options_keep_the_dataset_stage_key(tmp_path):
+    """A run folder made before the options keeps its dataset key (so `opgen run` does not redo it)."""
+    from opgen_jax.cli import compose_config
+    from opgen_jax.pipeline import Pipeline, RunDir
+    from opgen_jax.rundir import config_key
+
+    def keys(*over):
+        cfg = compose_config(["preset=smoke", "device=cpu", *over])
+        return cfg, Pipeline(cfg, RunDir(tmp_path / str(len(list(tmp_path.iterdir())))), log=lambda _: None)
+
+    cfg, p = keys()
+    before = ("num_points", "horizon", "gripper_radius", "oversample_fraction", "render_batch", "renderer")
+    assert p.keys["dataset"] == config_key(p.keys["atg"], {k: getattr(cfg.augment, k) for k in before}, p.spec)
+    assert keys("augment.densify_step=0.005")[1].keys["dataset"] == p.keys["dataset"]  # no effect while off
+    on = {keys(o)[1].keys["dataset"] for o in ("augment.close_radius=0.006", "augment.densify_radius=0.03")}
+    assert len(on) == 2 and p.keys["dataset"] not in on
+    assert keys("augment.close_radius=0.006")[1].keys["atg"] == p.keys["atg"]  # the trajectories are reused
