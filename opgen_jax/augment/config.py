@@ -28,6 +28,8 @@ class AugmentConfig:
         added ones rendered like the others (docs/stops.md). Not applied to `no_aug` (the demo's
         own frames: there is nothing to render the added poses with).
       densify_step: the longest step (m) left within `densify_radius` (1 mm).
+        Both near-bottleneck options are off by default; the paper's text that leaves room for them
+        is quoted in `opgen_jax/augment/near.py`.
       oversample_fraction: share of the sampling mass given to near-bottleneck samples (the
         paper: under 1 % of the poses are near the bottleneck, so it oversamples them); 0 keeps
         uniform weights.

@@ -129,9 +129,10 @@ def _dataset_label_line(root: Path) -> list[str]:
         on, sp = s["label_onset_m"], s["near_spacing_mm"]
         if on["median"] is None:
             return [f"Dataset labels: no trajectory's gripper label turns on ({on['never']} trajectories).", ""]
+        n = on["episodes"]
         text = (f"Dataset labels: a trajectory's gripper label first turns on a median {100 * on['median']:.2f} cm "
-                f"from the bottleneck (min {100 * on['min']:.2f}, max {100 * on['max']:.2f}; {on['episodes']} "
-                "trajectories")
+                f"from the bottleneck (min {100 * on['min']:.2f}, max {100 * on['max']:.2f}; {n} "
+                f"trajector{'y' if n == 1 else 'ies'}")
         text += f", {on['never']} never)" if on["never"] else ")"
         if sp["median"] is not None:
             text += (f"; poses within {100 * sp['radius_m']:g} cm of it are a median {sp['median']:.2f} mm apart "
