@@ -366,11 +366,17 @@ class Trainer:
 
 _TRAINERS: dict = {}
 
+# Options the Trainer never reads (the loop's schedule of evaluations, writes and dispatch): runs
+# that differ only in them share one Trainer, so e.g. another checkpoint_every does not compile
+# the same step again (~30 s on the CPU for the tests' tiny network).
+_LOOP_ONLY_FIELDS = frozenset({"eval_every", "checkpoint_every", "steps_per_call", "group"})
+
 
 def get_trainer(cfg: PolicyConfig, devices=None) -> Trainer:
     """A Trainer per (config, devices), reused so repeated runs in one process skip recompiling."""
     ids = tuple(d.id for d in _resolve_devices(cfg, devices))
-    k = (json.dumps(cfg.to_dict(), sort_keys=True), ids)
+    key_cfg = {k: v for k, v in cfg.to_dict().items() if k not in _LOOP_ONLY_FIELDS}
+    k = (json.dumps(key_cfg, sort_keys=True), ids)
     if k not in _TRAINERS:
         _TRAINERS.clear()  # keep at most one: each holds compiled executables
         _TRAINERS[k] = Trainer(cfg, devices)

@@ -56,33 +56,66 @@ def data(tmp_path_factory):
     return root, paths
 
 
-def test_lone_run_killed_at_every_write(data, tmp_path, monkeypatch):
+@pytest.fixture(scope="module")
+def lone_ref(data, tmp_path_factory):
+    """The uninterrupted lone run (key 3, the 64-sample dataset) and the writes it made, in order;
+    the reference of both lone-run tests."""
+    _, paths = data
+    out = tmp_path_factory.mktemp("lone") / "ref"
+    seen = []
+    ckpt.WRITE_HOOK = lambda what, path: seen.append(what)  # counts only
+    try:
+        ref = train_policy(paths[0], out, PolicyConfig(**CFG), jax.random.PRNGKey(3), progress=False)
+    finally:
+        ckpt.WRITE_HOOK = None
+    return ref, out, seen
+
+
+def distinct_kill_points(kinds: list[str]) -> list[int]:
+    """The writes (1-based) whose kill leaves a distinct state to resume from: config.json (nothing
+    on disk), each write of the first evaluation (config only; a best but no latest checkpoint,
+    which a fresh start must discard; both), each write of the first later evaluation that
+    improved (a best checkpoint newer than the latest one, whose step the resumed run must take
+    from the best checkpoint; the previous evaluation's files), and the last write (a finished
+    run without its final metrics.json). A kill at the remaining writes leaves one of these
+    states at another step: the same code paths resume it."""
+    evals, cur = [], []
+    for n, kind in enumerate(kinds[1:], start=2):
+        cur.append(n)
+        if kind == "metrics":
+            evals.append(cur)
+            cur = []
+    later = [e for e in evals[1:-1] if kinds[e[0] - 1] == "best"]
+    assert later, kinds  # else the best-newer-than-latest state is never made
+    return [1, *evals[0], *later[0], len(kinds)]
+
+
+def test_lone_run_killed_at_every_write(data, lone_ref, tmp_path, monkeypatch):
     root, paths = data
     cfg = PolicyConfig(**CFG)
     key = jax.random.PRNGKey(3)
-    seen = kill_at(monkeypatch, 0)  # counts only
-    ref = train_policy(paths[0], tmp_path / "ref", cfg, key, progress=False)
-    kinds = [w for w, _ in seen]
+    ref, ref_dir, kinds = lone_ref
     assert kinds[0] == "config" and kinds.count("latest") == 3 and kinds.count("best") >= 1
-    # at each evaluation: best (when improved) before latest before metrics.json
-    assert kinds[1:4] == ["best", "latest", "metrics"]
-    for n in range(1, len(seen) + 1):
+    # at each evaluation: best (when improved) before latest before metrics.json, then the final one
+    assert kinds[1:4] == ["best", "latest", "metrics"] and kinds[-2:] == ["metrics", "metrics"]
+    points = distinct_kill_points(kinds)
+    assert len(points) == len(set(points)) == 8
+    for n in points:
         out = tmp_path / f"k{n}"
         kill_at(monkeypatch, n)
         with pytest.raises(Killed):
             train_policy(paths[0], out, cfg, key, progress=False)
         monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
         metrics = train_policy(paths[0], out, cfg, key, progress=False)
-        assert_consistent(out, metrics, ref, tmp_path / "ref")
+        assert_consistent(out, metrics, ref, ref_dir)
 
 
 def test_group_killed_between_the_models_saves(data, tmp_path, monkeypatch):
     root, paths = data
     cfg = PolicyConfig(**CFG)
     keys = [jax.random.PRNGKey(5), jax.random.PRNGKey(6)]
+    seen = kill_at(monkeypatch, 0)  # counts the reference run's writes
     refs = train_group(paths, [tmp_path / "ref0", tmp_path / "ref1"], [cfg] * 2, keys, progress=False)
-    seen = kill_at(monkeypatch, 0)
-    train_group(paths, [tmp_path / "count0", tmp_path / "count1"], [cfg] * 2, keys, progress=False)
     kinds = [w for w, _ in seen]
     # the first evaluation's writes: model 0's best, latest, metrics, then model 1's
     first = kinds.index("metrics", kinds.index("metrics") + 1) + 1
@@ -97,19 +130,19 @@ def test_group_killed_between_the_models_saves(data, tmp_path, monkeypatch):
             assert_consistent(outs[i], metrics[i], refs[i], tmp_path / f"ref{i}", atol=2e-5)
 
 
-def test_checkpoints_every_two_evaluations(data, tmp_path, monkeypatch):
+def test_checkpoints_every_two_evaluations(data, lone_ref, tmp_path, monkeypatch):
     """checkpoint_every = 2 evaluations: the same policy and metrics as writing at every evaluation,
     writes only at steps 4 and 6 (an improvement at step 2 held on the device until 4), and a kill
     at any of those writes resumes to the same result."""
     root, paths = data
     key = jax.random.PRNGKey(3)
-    ref = train_policy(paths[0], tmp_path / "ref", PolicyConfig(**CFG), key, progress=False)
+    ref, ref_dir, _ = lone_ref
     cfg = PolicyConfig(**{**CFG, "checkpoint_every": 4})
     seen = kill_at(monkeypatch, 0)
     sparse = train_policy(paths[0], tmp_path / "sparse", cfg, key, progress=False)
     kinds = [w for w, _ in seen]
     assert kinds.count("latest") == 2 and kinds.count("metrics") == 3  # at 4, at 6, and the end
-    assert_consistent(tmp_path / "sparse", sparse, ref, tmp_path / "ref")
+    assert_consistent(tmp_path / "sparse", sparse, ref, ref_dir)
     assert sparse["train_loss"] == ref["train_loss"]
     for n in range(2, len(seen) + 1):
         out = tmp_path / f"k{n}"
@@ -118,6 +151,6 @@ def test_checkpoints_every_two_evaluations(data, tmp_path, monkeypatch):
             train_policy(paths[0], out, cfg, key, progress=False)
         monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
         metrics = train_policy(paths[0], out, cfg, key, progress=False)
-        assert_consistent(out, metrics, ref, tmp_path / "ref")
+        assert_consistent(out, metrics, ref, ref_dir)
     with pytest.raises(Exception, match="checkpoint_every"):
         PolicyConfig(**{**CFG, "checkpoint_every": 3})
