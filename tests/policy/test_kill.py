@@ -1,4 +1,5 @@
-"""A training run killed at any of its writes resumes to the uninterrupted result, and its
+"""A training run killed at any of its writes (lone: one of each distinct state a kill leaves;
+grouped: every write between the models' saves) resumes to the uninterrupted result, and its
 `metrics.json` names the step held in `checkpoints/best` (lone and grouped runs)."""
 
 import jax
@@ -90,7 +91,7 @@ def distinct_kill_points(kinds: list[str]) -> list[int]:
     return [1, *evals[0], *later[0], len(kinds)]
 
 
-def test_lone_run_killed_at_every_write(data, lone_ref, tmp_path, monkeypatch):
+def test_lone_run_killed_at_every_kind_of_write(data, lone_ref, tmp_path, monkeypatch):
     root, paths = data
     cfg = PolicyConfig(**CFG)
     key = jax.random.PRNGKey(3)
