@@ -90,7 +90,8 @@ def evaluate_policy(
       JSON-ready dict: `{simulator, narrow: {...}, omni: {...}, timings: {...}}`; each set has
       n, successes, sr, wci [lo, hi], dist_mean, dist_median, collisions, collision_rate, closed,
       steps_mean, out_of_view_frac, physical_successes, physical_sr, physical_wci (None where the
-      physics check is off), and per_rollout lists (success, distance, steps, collision, physical).
+      physics check is off), and per_rollout lists (success, distance, steps, collision, closed,
+      physical).
     """
     if cfg.simulator not in SIMULATORS:
         raise ConfigError(f"eval.simulator={cfg.simulator!r} is unknown; use one of {SIMULATORS}")
@@ -137,6 +138,7 @@ def evaluate_policy(
             "distance": [float(d) for d in res.distance],
             "steps": res.steps.tolist(),
             "collision": res.collision.tolist(),
+            "closed": res.closed.tolist(),  # commanded the skill (else stopped by the step limit)
             "physical": None if physical is None else physical.tolist(),
         }
         out[which] = summary

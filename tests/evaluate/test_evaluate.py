@@ -31,11 +31,14 @@ def test_oracle_and_close_now(task):
         assert s["n"] == 3 and s["successes"] == 3 and s["physical_successes"] == 3
         assert s["wci"] == list(wilson_interval(3, 3))
         assert len(s["per_rollout"]["success"]) == 3
+        assert s["per_rollout"]["closed"] == [True] * 3  # the oracle commands the skill at the goal
     bad = evaluate_policy(lambda im, k: jnp.zeros((im.shape[0], 4, 7)).at[..., 6].set(1.0), task, cfg,
                           jax.random.PRNGKey(0), simulator=sim)
     for which in ("narrow", "omni"):
         assert bad[which]["successes"] == 0 and bad[which]["physical_successes"] == 0
         assert bad[which]["dist_mean"] > 0.2
+        # a close at once: every rollout closed, none within 1 cm
+        assert bad[which]["per_rollout"]["closed"] == [True] * 3 and sum(bad[which]["per_rollout"]["success"]) == 0
 
 
 def test_nerf_needs_a_simulator(task):
