@@ -87,7 +87,7 @@ def _episode_rows(ends: np.ndarray, approach_points: int) -> tuple[np.ndarray, n
     keep = stops - starts >= 2
     starts, stops = starts[keep], stops[keep]
     lengths = stops - starts
-    rows = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops)]) if len(starts) else np.zeros(0, np.int64)
+    rows = np.concatenate([np.arange(a, b) for a, b in zip(starts, stops, strict=True)]) if len(starts) else np.zeros(0, np.int64)
     return rows, np.repeat(starts, lengths), np.repeat(stops - 1, lengths)
 
 
