@@ -26,6 +26,20 @@ from opgen_jax.policy.trainer import Trainer
 SMALL = dict(resnet_width=8, down_dims=(32, 64), diffusion_step_embed_dim=32)
 
 
+def _time_runs(run, state, data, n: int, repeats: int):
+    """Median wall seconds of `run(state, data, n)` (a trainer's fused steps) over `repeats` calls
+    after one warm-up call (compilation); returns (seconds, the last state, its losses)."""
+    state, losses = run(state, data, n)
+    jax.block_until_ready(losses)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        state, losses = run(state, data, n)
+        jax.block_until_ready(losses)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), state, losses
+
+
 def bench_policy(batch_sizes=(64, 256), steps: int = 100, device=None, cfg: PolicyConfig | None = None,
                  repeats: int = 3, num_points: int = 2048, infer_batches=(1, 256)) -> dict:
     """Times training and inference of the policy on synthetic data held on the device.
@@ -57,15 +71,8 @@ def bench_policy(batch_sizes=(64, 256), steps: int = 100, device=None, cfg: Poli
         tr = Trainer(c, devices)
         state = tr.init_state(jax.random.PRNGKey(0))
         data = tr.device_data(img, act, np.arange(num_points), np.ones(num_points), np.arange(0))
-        state, losses = tr.run(state, data, steps)
-        jax.block_until_ready(losses)
-        times = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            state, losses = tr.run(state, data, steps)
-            jax.block_until_ready(losses)
-            times.append(time.perf_counter() - t0)
-        sps = steps / statistics.median(times)
+        t, state, _ = _time_runs(tr.run, state, data, steps, repeats)
+        sps = steps / t
         out["train"][str(b)] = {"steps_per_s": sps, "projected_100k_min": 100_000 / sps / 60}
     stats = {"min": act.reshape(-1, cfg.action_dim).min(0), "max": act.reshape(-1, cfg.action_dim).max(0)}
     policy = Policy(cfg, jax.device_put(state.ema_params, devices[0]), stats)
@@ -146,15 +153,7 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
                                         + mem.temp_size_in_bytes - mem.alias_size_in_bytes)
                 except Exception:  # memory_analysis is optional per backend
                     program_bytes = None
-            state, losses = gt.run(state, data, steps)  # compile + warm-up
-            jax.block_until_ready(losses)
-            times = []
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                state, losses = gt.run(state, data, steps)
-                jax.block_until_ready(losses)
-                times.append(time.perf_counter() - t0)
-            t = statistics.median(times)
+            t, state, losses = _time_runs(gt.run, state, data, steps, repeats)
             sps = steps / t
             base = base or m * sps
             out["rows"].append({"dtype": dtype, "formulation": form, "M": m, "model_steps_per_s": m * sps, "steps_per_s": sps,
@@ -202,15 +201,8 @@ def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: 
             tr.tx = optax.flatten(tr.tx)  # before init_state: the state carries its optimiser
         state = tr.init_state(jax.random.PRNGKey(0))
         data = tr.device_data(img, act, np.arange(num_points), np.ones(num_points), np.arange(0))
-        state, losses = tr.run(state, data, n)
-        jax.block_until_ready(losses)
-        times = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            state, losses = tr.run(state, data, n)
-            jax.block_until_ready(losses)
-            times.append(time.perf_counter() - t0)
-        out["variants"][v] = n / statistics.median(times)
+        t, state, _ = _time_runs(tr.run, state, data, n, repeats)
+        out["variants"][v] = n / t
         del state, data, tr
     return out
 
