@@ -23,6 +23,7 @@ from opgen_jax.errors import ConfigError
 from opgen_jax.evaluate.config import SIMULATORS, physics_backend
 from opgen_jax.io import atomic_path, write_json
 from opgen_jax.methods import AUGMENT_RENDERERS, MethodSpec, generator_name, validate_method
+from opgen_jax.policy.config import SCHEDULE_FIELDS
 from opgen_jax.renderers import (
     field_mesh_renderer,
     field_renderer,
@@ -99,11 +100,10 @@ class Pipeline:
         # K is augment.num_points; the ATG stage runs with it whatever atg.num_points says
         k_atg = config_key(k_gen, cfg.sdf, self.atg_cfg(), cfg.task)
         k_data = config_key(k_atg, cfg.augment.cache_key_part(), self.spec)
-        # policy.group and checkpoint_every schedule the training and its writes only (the same
-        # policy either way): not in the key
+        # the schedule of the training and its writes (policy.group, checkpoint_every) leaves the
+        # policy the same: not in the key
         k_policy = config_key(k_data if not cfg.dataset else _file_key(cfg.dataset),
-                              {k: v for k, v in dataclasses.asdict(cfg.policy).items()
-                               if k not in ("group", "checkpoint_every")})
+                              {k: v for k, v in dataclasses.asdict(cfg.policy).items() if k not in SCHEDULE_FIELDS})
         # the paper's simulator (eval.simulator=nerf): a field fitted to the full GT scan
         scan_cfg = dataclasses.replace(cfg.generator, generator="scan")
         k_sim = config_key(k_demo, scan_cfg, cfg.nerf)

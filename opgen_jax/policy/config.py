@@ -7,7 +7,7 @@ from typing import Any
 
 from opgen_jax.errors import ConfigError
 
-__all__ = ["PolicyConfig", "ARCH_FIELDS"]
+__all__ = ["PolicyConfig", "ARCH_FIELDS", "SCHEDULE_FIELDS"]
 
 
 @dataclasses.dataclass
@@ -159,6 +159,10 @@ class PolicyConfig:
         d = self.to_dict()
         return {k: d[k] for k in ARCH_FIELDS}
 
+
+# How the training is scheduled and written, not what it computes: a finished policy folder is the
+# same whatever they are, so they stay out of the stage cache key (and out of resume's config check).
+SCHEDULE_FIELDS = frozenset({"group", "checkpoint_every"})
 
 # Fields a checkpoint's pytree depends on; a mismatch makes it unusable.
 ARCH_FIELDS = (

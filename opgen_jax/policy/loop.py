@@ -23,7 +23,7 @@ from opgen_jax.policy.checkpoint import (
     restore_checkpoint,
     write_run_file,
 )
-from opgen_jax.policy.config import PolicyConfig
+from opgen_jax.policy.config import SCHEDULE_FIELDS, PolicyConfig
 from opgen_jax.policy.data import Normalizer
 from opgen_jax.policy.trainer import (
     DeviceData,
@@ -37,7 +37,7 @@ from opgen_jax.policy.trainer import (
 __all__ = ["train_policy", "ModelRun", "NOT_TRAINING_FIELDS"]
 
 # Options that change neither the numbers nor the files of a run: a run may resume with others.
-NOT_TRAINING_FIELDS = frozenset({"steps_per_call", "num_devices", "group", "checkpoint_every"})
+NOT_TRAINING_FIELDS = SCHEDULE_FIELDS | {"steps_per_call", "num_devices"}
 
 
 def _check_dataset(ds: AugmentedDataset, cfg: PolicyConfig, where) -> None:
@@ -161,7 +161,7 @@ class ModelRun:
         return val
 
     def checkpoint_due(self, step: int) -> bool:
-        """Whether the evaluation at `step` writes the checkpoints (and the driver metrics.json):
+        """Whether the evaluation at `step` writes the checkpoints (metrics.json follows them):
         every evaluation when `checkpoint_every` is 0, else the first evaluation at or past each
         multiple of it, and the last one."""
         every = self.cfg.checkpoint_every

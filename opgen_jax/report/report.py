@@ -371,7 +371,7 @@ def write_table_report(
         from opgen_jax.report.video import rollout_videos
 
         prio = {m: i for i, m in enumerate(("op_gen", "ub") + tuple(m for m in METHOD_ORDER if m not in ("op_gen", "ub")))}
-        cands = sorted((r for r in runs if r["name"] == _rel(r["path"], root)  # a run once, its eval/ rollouts
+        cands = sorted((r for r in runs if r["eval_folder"] == "eval"  # a run once, its eval/ rollouts
                         and (r["path"] / ARTEFACTS["rollouts"]).exists()),
                        key=lambda r: (prio.get(r["results"]["method"], 99), r["name"]))
         made = []

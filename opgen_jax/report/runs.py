@@ -82,8 +82,9 @@ def scan_runs(runs_dir: str | os.PathLike) -> tuple[list[dict], list[tuple[str, 
     `<run> [nerf]`). Results that are missing, unreadable or invalid are skipped, with the reason.
 
     Returns:
-      (runs, skipped): runs are dicts {path, name, results, simulator ("gt" or "nerf"), metrics
-      (generation/metrics.json or None)}; skipped are (relative path, reason).
+      (runs, skipped): runs are dicts {path, name, results, simulator ("gt" or "nerf"),
+      eval_folder (where the results were read), metrics (generation/metrics.json or None)};
+      skipped are (relative path, reason).
     """
     root = Path(runs_dir)
     cands = _run_dirs(root)
@@ -117,7 +118,7 @@ def scan_runs(runs_dir: str | os.PathLike) -> tuple[list[dict], list[tuple[str, 
             if sim != "gt":
                 res = {**res, "simulator": sim}
             runs.append({"path": d, "name": name, "results": res, "simulator": res.get("simulator", "gt"),
-                         "metrics": metrics if isinstance(metrics, dict) else None})
+                         "eval_folder": eval_folder(sim), "metrics": metrics if isinstance(metrics, dict) else None})
         if not found:
             skipped.append((rel, "no eval/results.json (unfinished run?)"))
     return runs, skipped

@@ -32,6 +32,16 @@ def kill_at(monkeypatch, n: int) -> list:
     return seen
 
 
+def killed_then_resumed(monkeypatch, n: int, train, *args, **kwargs):
+    """Runs `train(*args, **kwargs)` killed at its n-th write, then again uninterrupted; returns the
+    second result."""
+    kill_at(monkeypatch, n)
+    with pytest.raises(Killed):
+        train(*args, **kwargs)
+    monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
+    return train(*args, **kwargs)
+
+
 def leaves(folder, which):
     return [np.asarray(x) for x in jax.tree.leaves(Policy.load(folder, which=which).params)]
 
@@ -103,11 +113,7 @@ def test_lone_run_killed_at_every_kind_of_write(data, lone_ref, tmp_path, monkey
     assert len(points) == len(set(points)) == 8
     for n in points:
         out = tmp_path / f"k{n}"
-        kill_at(monkeypatch, n)
-        with pytest.raises(Killed):
-            train_policy(paths[0], out, cfg, key, progress=False)
-        monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
-        metrics = train_policy(paths[0], out, cfg, key, progress=False)
+        metrics = killed_then_resumed(monkeypatch, n, train_policy, paths[0], out, cfg, key, progress=False)
         assert_consistent(out, metrics, ref, ref_dir)
 
 
@@ -122,11 +128,7 @@ def test_group_killed_between_the_models_saves(data, tmp_path, monkeypatch):
     first = kinds.index("metrics", kinds.index("metrics") + 1) + 1
     for n in range(3, first + 1):  # from model 0's best (after both config.json) to model 1's metrics
         outs = [tmp_path / f"k{n}-0", tmp_path / f"k{n}-1"]
-        kill_at(monkeypatch, n)
-        with pytest.raises(Killed):
-            train_group(paths, outs, [cfg] * 2, keys, progress=False)
-        monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
-        metrics = train_group(paths, outs, [cfg] * 2, keys, progress=False)
+        metrics = killed_then_resumed(monkeypatch, n, train_group, paths, outs, [cfg] * 2, keys, progress=False)
         for i in range(2):
             assert_consistent(outs[i], metrics[i], refs[i], tmp_path / f"ref{i}", atol=2e-5)
 
@@ -147,11 +149,7 @@ def test_checkpoints_every_two_evaluations(data, lone_ref, tmp_path, monkeypatch
     assert sparse["train_loss"] == ref["train_loss"]
     for n in range(2, len(seen) + 1):
         out = tmp_path / f"k{n}"
-        kill_at(monkeypatch, n)
-        with pytest.raises(Killed):
-            train_policy(paths[0], out, cfg, key, progress=False)
-        monkeypatch.setattr(ckpt, "WRITE_HOOK", None)
-        metrics = train_policy(paths[0], out, cfg, key, progress=False)
+        metrics = killed_then_resumed(monkeypatch, n, train_policy, paths[0], out, cfg, key, progress=False)
         assert_consistent(out, metrics, ref, ref_dir)
     # not a multiple of eval_every: the first evaluation past each multiple (4 for 3), and the end
     seen = kill_at(monkeypatch, 0)
