@@ -89,6 +89,9 @@ class Pipeline:
             raise ConfigError(f"unknown augment.renderer '{cfg.augment.renderer}'; valid: {', '.join(AUGMENT_RENDERERS)}")
         if cfg.eval.simulator not in SIMULATORS:
             raise ConfigError(f"eval.simulator={cfg.eval.simulator!r} is unknown; use one of {SIMULATORS}")
+        if cfg.eval.simulator == "train" and self.spec.renderer is None:
+            raise ConfigError(f"eval.simulator=train: method {cfg.method!r} renders no dataset of its own; "
+                              "use eval.simulator=gt or nerf")
         physics_backend(cfg.eval.physics)  # an unknown eval.physics.backend fails here, not after training
         self._task = None
         k_task = config_key(cfg.task, cfg.seed)
@@ -448,9 +451,11 @@ class Pipeline:
                       device=self.device, log=self.log)
 
     def simulator(self, demo):
-        """The visual simulator named by `eval.simulator`: "gt" (warp, the true mesh) or "nerf"."""
+        """The visual simulator named by `eval.simulator`: "gt" (warp, the true mesh), "nerf" (the
+        full-scan field) or "train" (the renderer that made this run's dataset: a diagnostic)."""
         field = self.sim_field() if self.cfg.eval.simulator == "nerf" else None
-        return make_simulator(self.cfg.eval.simulator, self.task, demo, self.device, field=field)
+        render_fn = self.render_fn(demo) if self.cfg.eval.simulator == "train" else None
+        return make_simulator(self.cfg.eval.simulator, self.task, demo, self.device, field=field, render_fn=render_fn)
 
     def _evaluate(self) -> None:
         from opgen_jax.evaluate import evaluate_policy

@@ -76,18 +76,24 @@ def field_renderer(field, *, with_masks: bool = False):
     return fn
 
 
-def make_simulator(kind: str, task, demo, device: str, *, field=None):
+def make_simulator(kind: str, task, demo, device: str, *, field=None, render_fn=None):
     """The visual simulator of the evaluation (`eval.simulator`).
 
     Args:
-      kind: "gt" (warp, the true mesh) or "nerf" (the paper's: a field fitted to the full scan).
+      kind: "gt" (warp, the true mesh), "nerf" (the paper's: a field fitted to the full scan) or
+        "train" (the renderer of the policy's own dataset: a diagnostic of the appearance gap).
       task: the task (its true mesh gives the masks and the collision geometry).
       demo: the demonstration (its calibration T_eef_cam and intrinsics).
       device: warp device.
       field: the full-scan field, for "nerf".
+      render_fn: the dataset's renderer (`cameras -> images`), for "train".
     """
     from opgen_jax.evaluate import Simulator
 
+    if kind == "train":
+        if render_fn is None:
+            raise ValueError("make_simulator: eval.simulator=train needs the dataset's renderer")
+        return Simulator.from_render_fn(render_fn, demo.T_eef_cam, demo.intrinsics, mesh=task.mesh, name="train")
     if kind == "nerf":
         if field is None:
             raise ValueError("make_simulator: eval.simulator=nerf needs the full-scan field (sim/nerf)")

@@ -247,6 +247,51 @@ def test_eval_in_the_full_scan_field_simulator(reference, tmp_path):
     assert "## Table I: success from Narrow and Omni starts — simulator: ground-truth renderer" in table
 
 
+def test_eval_in_the_training_renderer(reference, tmp_path):
+    """eval.simulator=train (a diagnostic): the policy acts in the renderer that made its dataset,
+    whose view of a dataset pose IS that pose's training image; its results stand beside the GT
+    renderer's, which they leave as they were."""
+    from opgen_jax.compose import compose_config
+    from opgen_jax.demo.io import load_demo
+    from opgen_jax.pipeline import Pipeline
+    from opgen_jax.rundir import RunDir
+
+    ref, _, _ = reference
+    run = tmp_path / "run"
+    shutil.copytree(ref, run)
+    gt_before = (run / "eval" / "results.json").read_text()
+    out = opgen_run(run, "eval.simulator=train")
+    for stage in ("generate", "atg", "dataset", "policy"):
+        assert f"[{stage}] reusing" in out, stage
+    assert "[eval_train] running" in out and "[simfield]" not in out
+    res = json.loads((run / "eval_train" / "results.json").read_text())
+    assert res["simulator"] == "train" and res["narrow"]["n"] == 2
+    assert (run / "eval" / "results.json").read_text() == gt_before
+    assert "the policy's own training renderer" in (run / "report" / "report.md").read_text()
+    # the oracle: the simulator's view of a dataset pose is that pose's training image
+    cfg = compose_config([*TINY, f"run_dir={run}", "eval.simulator=train"])
+    pipe = Pipeline(cfg, RunDir(run), log=lambda _: None)
+    demo = load_demo(run / "demo" / "demo.zarr")
+    sim = pipe.simulator(demo)
+    ds = load_dataset(run / "dataset" / "dataset.zarr")
+    idx = np.arange(0, len(ds.img), 12)
+    seen = sim.observe(np.asarray(ds.eef_pose[idx], np.float64)).images
+    diff = np.abs(seen.astype(np.int16) - np.asarray(ds.img[idx]).astype(np.int16))
+    assert diff.mean() < 1.0 and np.percentile(diff, 99) <= 3, (diff.mean(), diff.max())
+    # against the GT renderer's views of the same poses, which differ (the generated object)
+    gt = Pipeline(compose_config([*TINY, f"run_dir={run}"]), RunDir(run), log=lambda _: None).simulator(demo)
+    other = gt.observe(np.asarray(ds.eef_pose[idx], np.float64)).images
+    assert np.abs(other.astype(np.int16) - np.asarray(ds.img[idx]).astype(np.int16)).mean() > 3 * diff.mean() + 1.0
+
+
+def test_train_simulator_needs_a_dataset_renderer(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "opgen_jax.cli", "eval", *TINY, "method=no_aug", "eval.simulator=train",
+                        f"run_dir={tmp_path / 'r'}"], capture_output=True, text=True,
+                       env=dict(os.environ, JAX_PLATFORMS="cpu"), timeout=600)
+    assert p.returncode == 2, p.stdout[-2000:] + p.stderr[-2000:]
+    assert "eval.simulator=train" in p.stderr + p.stdout and "Traceback" not in p.stderr
+
+
 def test_ggmp_reuses_generation_and_evaluates(reference, tmp_path):
     ref, _, _ = reference
     run = tmp_path / "run"

@@ -9,7 +9,7 @@ from opgen_jax.errors import ConfigError
 
 __all__ = ["EvalConfig", "PhysicsConfig", "PHYSICS_BACKENDS", "SIMULATORS", "START_SETS", "physics_backend"]
 
-SIMULATORS = ("gt", "nerf")
+SIMULATORS = ("gt", "nerf", "train")
 START_SETS = ("narrow", "omni")
 PHYSICS_BACKENDS = ("auto", "mujoco", "mjx")
 
@@ -81,8 +81,11 @@ class EvalConfig:
       close_threshold: the policy commands "close" when the gripper action exceeds this.
       narrow_half_width_deg: Narrow starts lie within ± this of the demo azimuth, Omni outside.
       start_perturb_deg: random tilt of the start orientations (0: camera exactly on the object).
-      simulator: "gt" (ground-truth renderer) or "nerf" (the paper's: a field fitted to the full GT
-        scan; `opgen run/eval` fit and cache it in `<run>/sim/`, the library takes it as a Simulator).
+      simulator: "gt" (ground-truth renderer), "nerf" (the paper's: a field fitted to the full GT
+        scan; `opgen run/eval` fit and cache it in `<run>/sim/`, the library takes it as a Simulator)
+        or "train" (a diagnostic, not a result: the renderer that made the policy's own dataset, so
+        the policy acts in the world it was trained in; success, collisions and masks still come
+        from the true object and bottleneck; docs/ladder.md).
       collision_margin: a sphere counts as colliding when it penetrates more than this, m.
       out_of_view_min_pixels: a frame is "out of view" when the object mask has fewer pixels.
       record_trajectory: keep every rollout's EEF poses (for videos).

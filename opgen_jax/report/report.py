@@ -32,7 +32,8 @@ from opgen_jax.report.tables import (
 )
 from opgen_jax.rundir import ARTEFACTS, eval_paths
 
-SIMULATOR_NAMES = {"gt": "ground-truth renderer", "nerf": "full-scan radiance field"}
+SIMULATOR_NAMES = {"gt": "ground-truth renderer", "nerf": "full-scan radiance field",
+                   "train": "the policy's own training renderer (a diagnostic, not a result)"}
 
 __all__ = ["write_run_report", "write_table_report", "collect_results", "scan_runs", "collection_seconds",
            "GRID_GENERATORS", "SCAN_VIEWS_PER_S", "grid_viewpoints"]
