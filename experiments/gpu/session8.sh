@@ -7,6 +7,7 @@
 #   bash experiments/gpu/session8.sh poll [secs]
 #   bash experiments/gpu/session8.sh probe         # appearance gap of the hull rungs (GT views vs training views)
 #   bash experiments/gpu/session8.sh nerf [rungs]  # eval.simulator=nerf for the named rungs (default: hull ub)
+#   bash experiments/gpu/session8.sh train [rungs] # eval.simulator=train: each policy in its own dataset's renderer
 #   bash experiments/gpu/session8.sh collect       # small files into $OUT
 # STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_jitter),
 # PRESET (default paper), DTYPE (bfloat16), EXTRA; a CPU dry run:
@@ -35,6 +36,11 @@ case "$1" in
   nerf)
     for r in ${2:-hull ub}; do
       timeout 280 ${PYTHON:-python3} -m opgen_jax.cli eval rung=$r $COMMON eval.simulator=nerf "run_dir='$S/rung=$r'" 2>&1 \
+        | tr '\r' '\n' | grep -E "^\| |done in" | tail -4
+    done ;;
+  train)
+    for r in ${2:-hull ub}; do
+      timeout 280 ${PYTHON:-python3} -m opgen_jax.cli eval rung=$r $COMMON eval.simulator=train "run_dir='$S/rung=$r'" 2>&1 \
         | tr '\r' '\n' | grep -E "^\| |done in" | tail -4
     done ;;
   collect)
