@@ -1,0 +1,180 @@
+"""How much the wrist view changes near the bottleneck, against how far the training views are from the truth.
+
+The 1 cm criterion asks the policy to tell, from one 64x64 image, a pose 0.6 cm from the
+bottleneck (close the gripper) from one 1.2-2 cm out (keep moving). This module measures, along the
+dataset's own trajectories and with the ground-truth renderer:
+
+- the **depth signal** at distance d: the mean absolute pixel difference between the true view at
+  a pose d from the bottleneck and the true view at the pose inside the criterion (of the same
+  trajectory) -- what moving out by d changes in the image;
+- the **appearance gap** at d: the mean absolute pixel difference between the training image of the
+  pose and the true view of the very same pose -- what the generated views get wrong;
+- the **gap-equivalent distance**: the to-go distance at which the depth signal first exceeds the
+  appearance gap near the bottleneck. A policy that judges "close enough" from the image cannot be
+  trusted to resolve distances below it on true views.
+
+    python -m opgen_jax.report.depth_signal runs/mug-op_gen [--json out.json]
+
+It reads only the run's dataset, demo and task (an evaluation measurement, never fed back into the
+method); it needs no policy checkpoint, so it runs wherever the dataset is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from opgen_jax.errors import OpgenError
+from opgen_jax.report.tables import markdown_table
+
+__all__ = ["DISTANCES_CM", "REFERENCE_CM", "depth_signal", "signal_rows", "main"]
+
+DISTANCES_CM = (1.2, 1.8, 2.4, 3.0, 4.0, 5.0, 8.0, 12.0)
+"""To-go distances at which the signal and the gap are measured (each trajectory's nearest pose)."""
+REFERENCE_CM = 0.6
+"""The reference pose: the trajectory's pose nearest this distance, inside the 1 cm criterion."""
+
+
+def _pick(d: np.ndarray, episode_ends: np.ndarray, target: float, tol: float) -> np.ndarray:
+    """Per episode, the index of its pose nearest `target` m from the bottleneck, or -1 if none
+    lies within `tol` of it."""
+    starts = np.concatenate([[0], episode_ends[:-1]])
+    out = np.full(len(episode_ends), -1, np.int64)
+    for e, (s, t) in enumerate(zip(starts, episode_ends, strict=True)):
+        if t <= s:
+            continue
+        i = int(np.argmin(np.abs(d[s:t] - target)))
+        if abs(d[s + i] - target) <= tol:
+            out[e] = s + i
+    return out
+
+
+def signal_rows(
+    distances: np.ndarray,
+    episode_ends: np.ndarray,
+    train_images: np.ndarray,
+    cam_poses: np.ndarray,
+    render_true: Callable[[np.ndarray], np.ndarray],
+    *,
+    distances_cm=DISTANCES_CM,
+    reference_cm: float = REFERENCE_CM,
+    max_episodes: int = 256,
+) -> dict:
+    """The depth signal and the appearance gap, binned by to-go distance.
+
+    Args:
+      distances: `(K,)` each dataset pose's distance to the bottleneck position, m.
+      episode_ends: `(E,)` cumulative episode ends.
+      train_images: `(K, H, W, 3)` uint8 training images (indexable lazily, e.g. zarr).
+      cam_poses: `(K, 7)` wxyz_xyz camera poses of the training images.
+      render_true: `(B, 7) camera poses -> (B, H, W, 3) uint8` true views (the GT renderer).
+      distances_cm: the distances to measure at.
+      reference_cm: the reference distance, inside the criterion.
+      max_episodes: at most this many episodes (the first ones).
+
+    Returns:
+      {"reference_cm", "rows": [{"d_cm", "n", "d_median_cm", "signal", "gap"}], "gap_near",
+       "gap_equivalent_cm"}: pixel differences on 0-255; gap_near is the gap at the reference poses;
+      gap_equivalent_cm the first measured distance whose signal exceeds gap_near (None if none).
+    """
+    d = np.asarray(distances, np.float64)
+    ends = np.asarray(episode_ends, np.int64)[:max_episodes]
+    ref = _pick(d, ends, reference_cm / 100, tol=0.4 * reference_cm / 100)
+    keep = ref >= 0
+    if not keep.any():
+        raise OpgenError(f"depth_signal: no trajectory has a pose within {0.4 * reference_cm:.2f} cm of "
+                         f"{reference_cm} cm from the bottleneck; is this a dataset of trajectories that end there?")
+    poses = np.asarray(cam_poses, np.float32)
+
+    def true_and_train(idx):
+        idx = np.asarray(idx, np.int64)
+        return (np.asarray(render_true(poses[idx])).astype(np.float32),
+                np.asarray(train_images[np.sort(idx)]).astype(np.float32)[np.argsort(np.argsort(idx))])
+
+    ref_idx = ref[keep]
+    true_ref, train_ref = true_and_train(ref_idx)
+    gap_near = float(np.mean(np.abs(train_ref - true_ref)))
+    rows = []
+    for dc in distances_cm:
+        at = _pick(d, ends, dc / 100, tol=max(0.15 * dc / 100, 0.002))
+        ok = keep & (at >= 0)
+        if not ok.any():
+            continue
+        true_d, train_d = true_and_train(at[ok])
+        t_ref = true_ref[np.flatnonzero(ok[keep])]
+        rows.append({"d_cm": float(dc), "n": int(ok.sum()), "d_median_cm": float(np.median(d[at[ok]]) * 100),
+                     "signal": float(np.mean(np.abs(true_d - t_ref))),
+                     "gap": float(np.mean(np.abs(train_d - true_d)))})
+    eq = next((r["d_cm"] for r in rows if r["signal"] > gap_near), None)
+    return {"reference_cm": float(reference_cm), "n_reference": int(keep.sum()), "gap_near": gap_near,
+            "gap_equivalent_cm": eq, "rows": rows}
+
+
+def depth_signal(run_dir, *, device: str | None = None, max_episodes: int = 256) -> dict:
+    """`signal_rows` for a run folder: its dataset's training images against the GT renderer."""
+    from omegaconf import OmegaConf
+
+    from opgen_jax.augment.dataset import load_dataset
+    from opgen_jax.demo.io import load_demo
+    from opgen_jax.geometry import Cameras
+    from opgen_jax.renderers import gt_segmented_renderer
+    from opgen_jax.world.tasks import get_task
+
+    run = Path(run_dir)
+    for need in ("dataset/dataset.zarr", "demo/demo.zarr", "config.yaml"):
+        if not (run / need).exists():
+            raise OpgenError(f"depth_signal: {run / need} is missing; run `opgen run run_dir={run}` "
+                             "up to the dataset stage first")
+    ds = load_dataset(run / "dataset" / "dataset.zarr")
+    demo = load_demo(run / "demo" / "demo.zarr")
+    tcfg = OmegaConf.to_container(OmegaConf.load(run / "config.yaml"), resolve=True)["task"]
+    task = get_task(tcfg["name"], mesh_path=tcfg.get("mesh"), scale=tcfg.get("scale"))
+    if device is None:
+        import jax
+
+        device = "cuda:0" if jax.default_backend() == "gpu" else "cpu"
+    gt = gt_segmented_renderer(task.mesh, device)
+
+    def render_true(poses):
+        return np.asarray(gt(Cameras(poses=poses, intrinsics=demo.intrinsics)))
+
+    d = np.linalg.norm(np.asarray(ds.eef_pose, np.float64)[:, 4:7] - np.asarray(demo.bottleneck_pose)[None, 4:7], axis=1)
+    out = signal_rows(d, ds.episode_ends, ds.img, ds.cam_pose, render_true, max_episodes=max_episodes)
+    out["run"] = run.name
+    return out
+
+
+def _table(res: dict) -> str:
+    rows = [(f"{r['d_cm']:.1f}", r["n"], f"{r['d_median_cm']:.2f}", f"{r['signal']:.2f}", f"{r['gap']:.2f}",
+             "✓" if r["signal"] > res["gap_near"] else "") for r in res["rows"]]
+    head = ("to-go (cm)", "trajectories", "median to-go (cm)", f"signal: true(d) vs true({res['reference_cm']} cm)",
+            "gap: training vs true view", "signal > near gap")
+    eq = res["gap_equivalent_cm"]
+    return (markdown_table(head, rows) + f"\n\nNear gap (at {res['reference_cm']} cm): {res['gap_near']:.2f}/255. "
+            + (f"Gap-equivalent distance: {eq:.1f} cm." if eq is not None else "The signal never exceeds it."))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("run_dir")
+    p.add_argument("--json", default=None, help="also write the numbers here")
+    p.add_argument("--max-episodes", type=int, default=256)
+    a = p.parse_args(argv)
+    try:
+        res = depth_signal(a.run_dir, max_episodes=a.max_episodes)
+    except OpgenError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(_table(res))
+    if a.json:
+        Path(a.json).write_text(json.dumps(res, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

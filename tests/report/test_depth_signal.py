@@ -1,0 +1,97 @@
+"""The depth signal against the appearance gap, on straight approaches rendered by the real GT renderer."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import jaxlie
+import numpy as np
+import pytest
+
+from opgen_jax.errors import OpgenError
+from opgen_jax.geometry import Cameras, Intrinsics
+from opgen_jax.renderers import gt_segmented_renderer
+from opgen_jax.report.depth_signal import _pick, main, signal_rows
+from opgen_jax.world.task import default_T_eef_cam
+from opgen_jax.world.tasks import get_task
+
+STEP = 0.003  # the paper preset's spacing near the goal
+
+
+@pytest.fixture(scope="module")
+def approaches():
+    """Four straight approaches to the mug's bottleneck (fixed orientation), 3 mm apart, 15 cm long:
+    (distances, episode_ends, cam_poses, render_true)."""
+    task = get_task("mug")
+    bn = np.asarray(task.bottleneck, np.float64)
+    c = np.asarray(task.object_center, np.float64)
+    u0 = (bn[4:] - c) / np.linalg.norm(bn[4:] - c)
+    rng = np.random.default_rng(0)
+    eef, ends, d = [], [], []
+    for _ in range(4):
+        u = u0 + 0.3 * rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        steps = np.arange(0.15, -1e-9, -STEP)
+        for s in steps:
+            q = bn.copy()
+            q[4:] = bn[4:] + u * s
+            eef.append(q)
+        d.extend(steps)
+        ends.append(len(eef))
+    T = jaxlie.SE3(jnp.asarray(np.asarray(default_T_eef_cam(), np.float32)))
+    cams = np.asarray((jaxlie.SE3(jnp.asarray(np.asarray(eef, np.float32))) @ T).wxyz_xyz)
+    intr = Intrinsics.from_fov(70.0, 64, 64)
+    gt = gt_segmented_renderer(task.mesh, "cpu")
+
+    def render_true(poses):
+        return np.asarray(gt(Cameras(poses=jnp.asarray(poses), intrinsics=intr)))
+
+    return np.asarray(d), np.asarray(ends), cams, render_true
+
+
+def test_training_views_equal_to_the_truth_have_no_gap(approaches):
+    d, ends, cams, render = approaches
+    res = signal_rows(d, ends, render(cams), cams, render)
+    assert res["gap_near"] == 0.0 and all(r["gap"] == 0.0 for r in res["rows"])
+    assert res["n_reference"] == 4 and [r["n"] for r in res["rows"]] == [4] * len(res["rows"])
+    sig = {r["d_cm"]: r["signal"] for r in res["rows"]}
+    # moving out changes the true view more the farther it goes; no gap: any signal beats it
+    assert 0.0 < sig[1.2] < sig[3.0] < sig[8.0]
+    assert res["gap_equivalent_cm"] == 1.2
+    for r in res["rows"]:
+        assert abs(r["d_median_cm"] - r["d_cm"]) <= 0.15 + 1e-9
+
+
+def test_a_constant_brightness_error_is_measured_as_the_gap(approaches):
+    d, ends, cams, render = approaches
+    true = render(cams)
+    brighter = np.clip(true.astype(np.int16) + 10, 0, 255).astype(np.uint8)
+    saturated = float(np.mean(true > 245))
+    res = signal_rows(d, ends, brighter, cams, render)
+    assert 10 * (1 - saturated) - 0.5 <= res["gap_near"] <= 10.0
+    # the gap-equivalent distance is the first distance whose signal exceeds the near gap
+    # the signal is the true views' own: the same as without the error
+    same = signal_rows(d, ends, true, cams, render)
+    assert [r["signal"] for r in res["rows"]] == [r["signal"] for r in same["rows"]]
+    eq = res["gap_equivalent_cm"]
+    before = [r for r in res["rows"] if eq is None or r["d_cm"] < eq]
+    assert all(r["signal"] <= res["gap_near"] for r in before)
+    assert eq is None or next(r for r in res["rows"] if r["d_cm"] == eq)["signal"] > res["gap_near"]
+    assert eq is None or eq > 1.2  # a 10/255 error hides the first step out
+
+
+def test_pick_respects_the_tolerance():
+    d = np.array([0.05, 0.02, 0.011, 0.006, 0.0, 0.05, 0.03, 0.0])
+    ends = np.array([5, 8])
+    np.testing.assert_array_equal(_pick(d, ends, 0.006, 0.0024), [3, -1])
+    np.testing.assert_array_equal(_pick(d, ends, 0.03, 0.005), [-1, 6])
+
+
+def test_no_pose_near_the_reference_is_one_clear_error(approaches):
+    d, ends, cams, render = approaches
+    with pytest.raises(OpgenError, match="no trajectory has a pose"):
+        signal_rows(d + 0.05, ends, render(cams), cams, render)
+
+
+def test_cli_names_a_missing_dataset(tmp_path, capsys):
+    assert main([str(tmp_path)]) == 2
+    assert "dataset/dataset.zarr is missing" in capsys.readouterr().err
