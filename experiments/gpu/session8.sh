@@ -28,6 +28,12 @@ case "$1" in
     for _ in $(seq 1 $(( ${2:-240} / 5 ))); do [ -f "$R/ladder.end" ] && break; sleep 5; done
     tail -c 3000 "$R/ladder.log" | tr '\r' '\n' | grep -v -E '^\s*$|Warning|Delay kernel' | tail -6 ;;
   probe)
+    for d in "$S"/rung=*; do  # the depth signal against each rung's appearance gap (no checkpoint needed)
+      [ -d "$d/dataset" ] || continue
+      mkdir -p "$d/report"
+      timeout 120 ${PYTHON:-python3} -m opgen_jax.report.depth_signal "$d" --json "$d/report/depth_signal.json" 2>&1 \
+        | grep -v -E "Warning|Delay kernel|Warp|CUDA|Devices|Kernel|cache|Module|\"cuda|\"cpu" | tee "$d/report/depth_signal.txt" | tail -3
+    done
     for d in "$S"/rung=hull*; do
       [ -d "$d/policy" ] || continue
       timeout 240 ${PYTHON:-python3} experiments/diagnostics/appearance_gap.py "$d" --grid "$d/report/appearance_gap.png" \
