@@ -13,7 +13,7 @@ dataset's own trajectories and with the ground-truth renderer:
   appearance gap near the bottleneck. A policy that judges "close enough" from the image cannot be
   trusted to resolve distances below it on true views.
 
-    python -m opgen_jax.report.depth_signal runs/mug-op_gen [--json out.json]
+    python -m opgen_jax.report.depth_signal runs/mug-op_gen [--json out.json] [--grid views.png]
 
 It reads only the run's dataset, demo and task (an evaluation measurement, never fed back into the
 method); it needs no policy checkpoint, so it runs wherever the dataset is.
@@ -64,6 +64,7 @@ def signal_rows(
     distances_cm=DISTANCES_CM,
     reference_cm: float = REFERENCE_CM,
     max_episodes: int = 256,
+    grid: str | Path | None = None,
 ) -> dict:
     """The depth signal and the appearance gap, binned by to-go distance.
 
@@ -76,6 +77,8 @@ def signal_rows(
       distances_cm: the distances to measure at.
       reference_cm: the reference distance, inside the criterion.
       max_episodes: at most this many episodes (the first ones).
+      grid: optional PNG: up to 8 trajectories' training views (top row) above their true views
+        (bottom row) at the reference pose, 3x enlarged.
 
     Returns:
       {"reference_cm", "rows": [{"d_cm", "n", "d_median_cm", "signal", "gap"}], "gap_near",
@@ -99,6 +102,8 @@ def signal_rows(
     ref_idx = ref[keep]
     true_ref, train_ref = true_and_train(ref_idx)
     gap_near = float(np.mean(np.abs(train_ref - true_ref)))
+    if grid is not None:
+        _write_grid(grid, train_ref[:8], true_ref[:8])
     rows = []
     for dc in distances_cm:
         at = _pick(d, ends, dc / 100, tol=max(0.15 * dc / 100, 0.002))
@@ -115,7 +120,17 @@ def signal_rows(
             "gap_equivalent_cm": eq, "rows": rows}
 
 
-def depth_signal(run_dir, *, device: str | None = None, max_episodes: int = 256) -> dict:
+def _write_grid(path, top: np.ndarray, bottom: np.ndarray) -> None:
+    import cv2
+
+    sheet = np.concatenate([np.concatenate(list(top), 1), np.concatenate(list(bottom), 1)], 0)
+    sheet = np.clip(sheet, 0, 255).astype(np.uint8)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(path), cv2.resize(sheet[..., ::-1], None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST)):
+        raise OpgenError(f"depth_signal: could not write {path}")
+
+
+def depth_signal(run_dir, *, device: str | None = None, max_episodes: int = 256, grid=None) -> dict:
     """`signal_rows` for a run folder: its dataset's training images against the GT renderer."""
     from omegaconf import OmegaConf
 
@@ -144,7 +159,7 @@ def depth_signal(run_dir, *, device: str | None = None, max_episodes: int = 256)
         return np.asarray(gt(Cameras(poses=poses, intrinsics=demo.intrinsics)))
 
     d = np.linalg.norm(np.asarray(ds.eef_pose, np.float64)[:, 4:7] - np.asarray(demo.bottleneck_pose)[None, 4:7], axis=1)
-    out = signal_rows(d, ds.episode_ends, ds.img, ds.cam_pose, render_true, max_episodes=max_episodes)
+    out = signal_rows(d, ds.episode_ends, ds.img, ds.cam_pose, render_true, max_episodes=max_episodes, grid=grid)
     out["run"] = run.name
     return out
 
@@ -164,9 +179,10 @@ def main(argv=None) -> int:
     p.add_argument("run_dir")
     p.add_argument("--json", default=None, help="also write the numbers here")
     p.add_argument("--max-episodes", type=int, default=256)
+    p.add_argument("--grid", default=None, help="PNG: training views above true views at the reference poses")
     a = p.parse_args(argv)
     try:
-        res = depth_signal(a.run_dir, max_episodes=a.max_episodes)
+        res = depth_signal(a.run_dir, max_episodes=a.max_episodes, grid=a.grid)
     except OpgenError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -48,9 +48,14 @@ def approaches():
     return np.asarray(d), np.asarray(ends), cams, render_true
 
 
-def test_training_views_equal_to_the_truth_have_no_gap(approaches):
+def test_training_views_equal_to_the_truth_have_no_gap(approaches, tmp_path):
+    import cv2
+
     d, ends, cams, render = approaches
-    res = signal_rows(d, ends, render(cams), cams, render)
+    res = signal_rows(d, ends, render(cams), cams, render, grid=tmp_path / "g.png")
+    g = cv2.imread(str(tmp_path / "g.png"))
+    assert g.shape == (2 * 64 * 3, 4 * 64 * 3, 3)
+    np.testing.assert_array_equal(g[: 64 * 3], g[64 * 3:])  # training views = true views
     assert res["gap_near"] == 0.0 and all(r["gap"] == 0.0 for r in res["rows"])
     assert res["n_reference"] == 4 and [r["n"] for r in res["rows"]] == [4] * len(res["rows"])
     sig = {r["d_cm"]: r["signal"] for r in res["rows"]}
