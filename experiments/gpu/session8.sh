@@ -31,7 +31,7 @@ case "$1" in
     for d in "$S"/rung=*; do  # the depth signal against each rung's appearance gap (no checkpoint needed)
       [ -d "$d/dataset" ] || continue
       mkdir -p "$d/report"
-      timeout 120 ${PYTHON:-python3} -m opgen_jax.report.depth_signal "$d" --json "$d/report/depth_signal.json" 2>&1 \
+      timeout 120 ${PYTHON:-python3} -m opgen_jax.report.depth_signal "$d" --json "$d/report/depth_signal.json" --grid "$d/report/depth_signal.png" 2>&1 \
         | grep -v -E "Warning|Delay kernel|Warp|CUDA|Devices|Kernel|cache|Module|\"cuda|\"cpu" | tee "$d/report/depth_signal.txt" | tail -3
     done
     for d in "$S"/rung=hull*; do
@@ -51,7 +51,7 @@ case "$1" in
     done ;;
   collect)
     (cd /tmp/runs && find "$(basename "$S")" -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' \
-      -o -name '*.txt' -o -name 'appearance_gap.png' -o -name 'stops*.png' \) -size -2M -not -path '*checkpoints*' \
+      -o -name '*.txt' -o -name 'appearance_gap.png' -o -name 'depth_signal.png' -o -name 'stops*.png' \) -size -2M -not -path '*checkpoints*' \
       -not -path '*/.stages/*' | tar czf "$OUT/ladder.tgz" -T -)
     tr '\r' '\n' < "$R/ladder.log" | grep -v -E "it/s\]|step/s\]|^\s*$|Warning|Delay kernel" | tail -60 > "$OUT/ladder.log"
     ls -la "$OUT" ;;
