@@ -117,6 +117,11 @@ class HullConfig:
       fill_ring_voxels: ring height and width, in voxels.
       fill_neighbors: at most this many seen vertices are averaged (the nearest always is).
       fill_radius_m: radius (m) of that average.
+      view_texture: re-colour each rendered view from the input frames that see its surface points,
+        weighted by the angle between the viewing rays (`opgen_jax.generation.view_texture`): at an
+        input's pose the view is that input's pixels, as a generator conditioned on the frames gives.
+      view_sigma_deg: angular width of an input's weight.
+      view_max_deg: inputs beyond this angle from the query's ray give no colour.
     """
 
     resolution: int = 64
@@ -138,6 +143,9 @@ class HullConfig:
     fill_ring_voxels: float = 1.0
     fill_neighbors: int = 32
     fill_radius_m: float = 0.02
+    view_texture: bool = False
+    view_sigma_deg: float = 10.0
+    view_max_deg: float = 45.0
 
 
 @dataclasses.dataclass

@@ -434,6 +434,14 @@ def make_hull(cfg, *, task=None, device: str | None = None) -> Generator:
     def generate(inputs: Views, queries: Cameras, key: jax.Array) -> Views:
         del key  # deterministic
         model = hull_model(inputs, cfg.hull, device=device)
-        return render_hull(model, queries, background=cfg.background, device=device)
+        views = render_hull(model, queries, background=cfg.background, device=device)
+        if cfg.hull.view_texture:  # the inputs' own pixels where they see the surface
+            from opgen_jax.generation.view_texture import textured_views
+
+            at_inputs = render_hull(model, inputs.cameras, device=device)
+            views = textured_views(views, inputs, np.asarray(at_inputs.depth), sigma_deg=cfg.hull.view_sigma_deg,
+                                   max_deg=cfg.hull.view_max_deg, depth_tol=cfg.hull.visibility_tol * model.voxel,
+                                   erode_px=cfg.hull.color_erode_px)
+        return views
 
     return Generator("hull", generate)

@@ -1,0 +1,133 @@
+"""View-dependent texturing of a generated surface from the posed input frames.
+
+A generator conditioned on real frames (EscherNet in the paper) returns, at a query pose next to an
+input pose, nearly that input image. A coloured hull does not: its one colour per vertex averages
+the inputs, and its coarse surface misplaces the rim of an open mug by a voxel or two, so its view
+at the demo's own bottleneck differs from the frame the demo took there by as much as a few
+centimetres of motion change the true view (`opgen_jax.report.depth_signal`).
+
+`view_textured` re-colours each rendered surface pixel from the input frames that see the same
+surface point, blended by the angle between the query's and the input's viewing rays at that point,
+as in unstructured lumigraph rendering (Buehler et al., SIGGRAPH 2001): at an input pose the result
+is that input's pixels; away from every input it fades back to the surface's own colour. Written
+here (numpy) because no kept library does projective texturing of a few 64x64 frames onto a
+z-buffer; the projection is the generators' `project`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from opgen_jax.geometry import Cameras, Views
+from opgen_jax.geometry.host import pose_to_matrix
+
+__all__ = ["view_textured", "backproject"]
+
+
+def backproject(depth: np.ndarray, poses: np.ndarray, intrinsics) -> np.ndarray:
+    """`(N, H, W)` depth along +z of cameras `(N, 7)` -> `(N, H, W, 3)` world points (pixel centres)."""
+    N, H, W = depth.shape
+    u = (np.arange(W) + 0.5 - intrinsics.cx) / intrinsics.fx
+    v = (np.arange(H) + 0.5 - intrinsics.cy) / intrinsics.fy
+    uu, vv = np.meshgrid(u, v)
+    p_cam = np.stack([uu[None] * depth, vv[None] * depth, depth], axis=-1)  # (N, H, W, 3)
+    T = pose_to_matrix(np.reshape(np.asarray(poses, np.float64), (-1, 7)))
+    return np.einsum("nij,nhwj->nhwi", T[:, :3, :3], p_cam) + T[:, None, None, :3, 3]
+
+
+def _bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """`(H, W, C)` float image sampled at `(P, 2)` continuous pixel coordinates (centres at +0.5)."""
+    H, W = img.shape[:2]
+    x = np.clip(uv[:, 0] - 0.5, 0, W - 1)
+    y = np.clip(uv[:, 1] - 0.5, 0, H - 1)
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    x1, y1 = np.minimum(x0 + 1, W - 1), np.minimum(y0 + 1, H - 1)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    return ((img[y0, x0] * (1 - fx) + img[y0, x1] * fx) * (1 - fy)
+            + (img[y1, x0] * (1 - fx) + img[y1, x1] * fx) * fy)
+
+
+def view_textured(
+    rendered: Views,
+    inputs: Views,
+    input_depth: np.ndarray,
+    *,
+    sigma_deg: float = 10.0,
+    max_deg: float = 45.0,
+    depth_tol: float = 0.01,
+    erode_px: int = 1,
+) -> np.ndarray:
+    """The rendered views re-coloured from the input frames that see each surface point.
+
+    Args:
+      rendered: the surface's own views at the queries, with `depth` (0 where nothing) and masks.
+      inputs: the posed input frames (images, masks, cameras).
+      input_depth: `(K, H, W)` the same surface's depth at the input cameras (its z-buffer there),
+        for the visibility test.
+      sigma_deg: angular width of an input's weight (Gaussian in the angle between the two rays).
+      max_deg: inputs seeing the point at a larger angle from the query's ray give no colour.
+      depth_tol: a point is visible in an input if it lies within this (m) of its z-buffer there.
+      erode_px: input masks are eroded by this many pixels first (no table colour at the rim).
+
+    Returns:
+      `(N, H, W, 3)` uint8: on surface pixels `a * blend + (1 - a) * own`, with `blend` the
+      weighted mean of the inputs' colours and `a` the largest input weight (1 at an input's pose);
+      elsewhere the rendered pixels unchanged.
+    """
+    import cv2
+
+    out = np.asarray(rendered.images).astype(np.float64)
+    depth = np.asarray(rendered.depth, np.float64)
+    surf = np.asarray(rendered.masks, bool) & (depth > 0)
+    if not surf.any() or len(inputs) == 0:
+        return np.asarray(rendered.images, np.uint8)
+    q_poses = np.asarray(rendered.cameras.poses, np.float64)
+    X = backproject(depth, q_poses, rendered.cameras.intrinsics)  # (N, H, W, 3)
+    n_idx, yy, xx = np.nonzero(surf)
+    P = X[n_idx, yy, xx]  # (P, 3)
+    to_q = q_poses[n_idx, 4:7] - P
+    to_q /= np.linalg.norm(to_q, axis=1, keepdims=True) + 1e-12
+    in_poses = np.asarray(inputs.cameras.poses, np.float64)
+    intr = inputs.cameras.intrinsics
+    images = np.asarray(inputs.images).astype(np.float64)
+    masks = np.asarray(inputs.masks, bool)
+    if erode_px > 0:
+        k = np.ones((2 * erode_px + 1,) * 2, np.uint8)
+        masks = np.stack([cv2.erode(m.astype(np.uint8), k) > 0 for m in masks])
+    from opgen_jax.generation.protocol import project
+
+    uv, z = project(P, in_poses, intr)  # (K, P, 2), (K, P)
+    H, W = masks.shape[1:]
+    num = np.zeros((len(P), 3))
+    den = np.zeros(len(P))
+    best = np.zeros(len(P))
+    s2 = 2.0 * np.deg2rad(sigma_deg) ** 2
+    for k in range(len(in_poses)):
+        ui = np.floor(uv[k, :, 0]).astype(int)
+        vi = np.floor(uv[k, :, 1]).astype(int)
+        inside = (z[k] > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
+        ui, vi = np.clip(ui, 0, W - 1), np.clip(vi, 0, H - 1)
+        zb = np.asarray(input_depth[k], np.float64)[vi, ui]
+        ok = inside & masks[k, vi, ui] & (zb > 0) & (z[k] <= zb + depth_tol)
+        to_k = in_poses[k, 4:7] - P
+        to_k /= np.linalg.norm(to_k, axis=1, keepdims=True) + 1e-12
+        ang = np.arccos(np.clip(np.sum(to_q * to_k, axis=1), -1.0, 1.0))
+        w = np.where(ok & (ang <= np.deg2rad(max_deg)), np.exp(-ang ** 2 / s2), 0.0)
+        if not w.any():
+            continue
+        c = _bilinear(images[k], uv[k])
+        num += w[:, None] * c
+        den += w
+        best = np.maximum(best, w)
+    has = den > 0
+    blend = np.where(has[:, None], num / np.maximum(den, 1e-12)[:, None], 0.0)
+    own = out[n_idx, yy, xx]
+    out[n_idx, yy, xx] = best[:, None] * blend + (1.0 - best[:, None]) * own
+    return np.clip(np.round(out), 0, 255).astype(np.uint8)
+
+
+def textured_views(rendered: Views, inputs: Views, input_depth: np.ndarray, **kw) -> Views:
+    """`rendered` with its images replaced by `view_textured`'s."""
+    return Views(images=view_textured(rendered, inputs, input_depth, **kw), masks=rendered.masks,
+                 cameras=Cameras(poses=rendered.cameras.poses, intrinsics=rendered.cameras.intrinsics),
+                 depth=rendered.depth)

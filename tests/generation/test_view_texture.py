@@ -1,0 +1,92 @@
+"""View-dependent texturing from the input frames: exact at an input's pose, a convex blend between
+inputs, the surface's own colour far from all of them; and, on the hull, closer to the inputs."""
+
+import jax
+import numpy as np
+import pytest
+
+from opgen_jax.generation import GenerationConfig, HullConfig, get_generator
+from opgen_jax.generation.spiral import cameras_on_sphere
+from opgen_jax.generation.view_texture import backproject, view_textured
+from opgen_jax.geometry import Cameras, Intrinsics, Views
+from opgen_jax.world.render import build_scene, render
+from tests.generation.scene import CENTER, mug_mesh
+
+INTR = Intrinsics.from_fov(60, 48, 48)
+
+
+def _cams(az_deg, el_deg, r=0.25):
+    cs = [cameras_on_sphere(CENTER, r, np.deg2rad([a]), np.deg2rad([e]), INTR) for a, e in zip(az_deg, el_deg, strict=True)]
+    return Cameras(poses=np.concatenate([np.asarray(c.poses) for c in cs]), intrinsics=INTR)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    mesh = mug_mesh()
+    sc = build_scene(mesh, table=False, device="cpu")
+    inputs_cams = _cams([-100, -80, -60], [30, 35, 40])
+    inputs = render(sc, inputs_cams).to_views(inputs_cams)
+    return mesh, sc, inputs
+
+
+def _grey_surface(sc, cams):
+    """The true surface's geometry with a flat grey colour of its own (what a poor texture gives)."""
+    out = render(sc, cams).to_views(cams)
+    return Views(images=np.where(np.asarray(out.masks)[..., None], 128, np.asarray(out.images)).astype(np.uint8),
+                 masks=out.masks, cameras=cams, depth=out.depth)
+
+
+def test_backproject_inverts_the_projection(scene):
+    from opgen_jax.generation.protocol import project
+
+    _, sc, inputs = scene
+    d = np.asarray(inputs.depth)
+    X = backproject(d, np.asarray(inputs.cameras.poses), INTR)
+    n, y, x = np.nonzero(d > 0)
+    uv, z = project(X[0][d[0] > 0], np.asarray(inputs.cameras.poses)[:1], INTR)
+    np.testing.assert_allclose(uv[0], np.stack([x[n == 0] + 0.5, y[n == 0] + 0.5], 1), atol=1e-6)
+    np.testing.assert_allclose(z[0], d[0][d[0] > 0], rtol=1e-6)
+
+
+def test_at_an_input_pose_the_view_is_that_input(scene):
+    _, sc, inputs = scene
+    q = Cameras(poses=np.asarray(inputs.cameras.poses)[1:2], intrinsics=INTR)
+    out = view_textured(_grey_surface(sc, q), inputs, np.asarray(inputs.depth), erode_px=0)
+    m = np.asarray(inputs.masks)[1]
+    diff = np.abs(out[0].astype(int) - np.asarray(inputs.images)[1].astype(int))[m]
+    # the same camera sees the same surface: its own pixels back, up to the pull of the inputs
+    # 20 degrees away (weight exp(-2) each against 1)
+    assert np.median(diff) <= 2 and np.mean(diff) < 6, (np.median(diff), diff.mean())
+
+
+def test_far_from_every_input_the_surface_keeps_its_colour(scene):
+    _, sc, inputs = scene
+    q = _cams([100], [30])  # the opposite side: no input sees these points within 45 degrees
+    own = _grey_surface(sc, q)
+    out = view_textured(own, inputs, np.asarray(inputs.depth))
+    np.testing.assert_array_equal(out, np.asarray(own.images))
+
+
+def test_between_inputs_the_colour_is_a_blend_of_what_they_saw(scene):
+    _, sc, inputs = scene
+    q = _cams([-90], [32])
+    own = _grey_surface(sc, q)
+    out = view_textured(own, inputs, np.asarray(inputs.depth), sigma_deg=20.0, erode_px=0)
+    true = render(sc, q).to_views(q)
+    m = np.asarray(own.masks)[0]
+    err_tex = np.abs(out[0].astype(int) - np.asarray(true.images)[0].astype(int))[m].mean()
+    err_own = np.abs(np.asarray(own.images)[0].astype(int) - np.asarray(true.images)[0].astype(int))[m].mean()
+    assert err_tex < 0.5 * err_own, (err_tex, err_own)
+    assert (out[0][~m] == np.asarray(own.images)[0][~m]).all()  # the background is left alone
+
+
+def test_hull_with_view_texture_reproduces_its_inputs_better(scene):
+    _, sc, inputs = scene
+    views = Views(images=inputs.images, masks=inputs.masks, cameras=inputs.cameras)
+    errs = {}
+    for tex in (False, True):
+        g = get_generator("hull", GenerationConfig(hull=HullConfig(resolution=48, view_texture=tex)), device="cpu")
+        out = g.generate(views, inputs.cameras, jax.random.key(0))
+        both = np.asarray(out.masks) & np.asarray(inputs.masks)
+        errs[tex] = np.abs(np.asarray(out.images).astype(int) - np.asarray(inputs.images).astype(int))[both].mean()
+    assert errs[True] < 0.7 * errs[False], errs
