@@ -14,6 +14,8 @@ dataset's own trajectories and with the ground-truth renderer:
   trusted to resolve distances below it on true views.
 
     python -m opgen_jax.report.depth_signal runs/mug-op_gen [--json out.json] [--grid views.png]
+    python -m opgen_jax.report.depth_signal runs/mug-op_gen --render augment.renderer=generator \
+        generator.hull.view_texture=true     # the same poses, re-rendered under other options
 
 It reads only the run's dataset, demo and task (an evaluation measurement, never fed back into the
 method); it needs no policy checkpoint, so it runs wherever the dataset is.
@@ -130,8 +132,54 @@ def _write_grid(path, top: np.ndarray, bottom: np.ndarray) -> None:
         raise OpgenError(f"depth_signal: could not write {path}")
 
 
-def depth_signal(run_dir, *, device: str | None = None, max_episodes: int = 256, grid=None) -> dict:
-    """`signal_rows` for a run folder: its dataset's training images against the GT renderer."""
+def _with_overrides(cfg, overrides):
+    """`cfg` with dotted `key=value` overrides (values parsed as YAML), through dataclasses.replace."""
+    import dataclasses
+
+    import yaml
+
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise OpgenError(f"depth_signal --render: {item!r} is not key=value")
+        value = yaml.safe_load(raw)
+        path = key.split(".")
+        objs = [cfg]
+        for name in path[:-1]:
+            if not hasattr(objs[-1], name):
+                raise OpgenError(f"depth_signal --render: unknown key {key!r}")
+            objs.append(getattr(objs[-1], name))
+        if not dataclasses.is_dataclass(objs[-1]) or not hasattr(objs[-1], path[-1]):
+            raise OpgenError(f"depth_signal --render: unknown key {key!r}")
+        new = value
+        for obj, name in zip(reversed(objs), reversed(path), strict=True):
+            new = dataclasses.replace(obj, **{name: new})
+        cfg = new
+    return cfg
+
+
+class _Rendered:
+    """Training images re-rendered on demand: `[idx]` renders the dataset's cameras `idx`."""
+
+    def __init__(self, render_fn, cam_poses, intrinsics):
+        self.fn, self.poses, self.intr = render_fn, np.asarray(cam_poses, np.float32), intrinsics
+
+    def __getitem__(self, idx):
+        import jax.numpy as jnp
+
+        from opgen_jax.geometry import Cameras
+
+        out = self.fn(Cameras(poses=jnp.asarray(self.poses[np.asarray(idx)]), intrinsics=self.intr))
+        return np.asarray(out[0] if isinstance(out, tuple) else getattr(out, "rgb", out))
+
+
+def depth_signal(run_dir, *, device: str | None = None, max_episodes: int = 256, grid=None,
+                 render: list[str] | None = None) -> dict:
+    """`signal_rows` for a run folder: its dataset's training images against the GT renderer.
+
+    `render`: `key=value` overrides of the run's config; the "training images" are then rendered
+    afresh at the dataset's poses by the dataset renderer those options give (e.g.
+    `augment.renderer=generator generator.hull.view_texture=true`), reading the run's files only."""
     from omegaconf import OmegaConf
 
     from opgen_jax.augment.dataset import load_dataset
@@ -158,9 +206,18 @@ def depth_signal(run_dir, *, device: str | None = None, max_episodes: int = 256,
     def render_true(poses):
         return np.asarray(gt(Cameras(poses=poses, intrinsics=demo.intrinsics)))
 
+    images = ds.img
+    if render:
+        from opgen_jax.pipeline import Pipeline
+        from opgen_jax.rundir import RunDir, load_config
+
+        cfg = _with_overrides(load_config(run), render)
+        pipe = Pipeline(cfg, RunDir(run), log=lambda _: None)
+        images = _Rendered(pipe.render_fn(demo), ds.cam_pose, demo.intrinsics)
     d = np.linalg.norm(np.asarray(ds.eef_pose, np.float64)[:, 4:7] - np.asarray(demo.bottleneck_pose)[None, 4:7], axis=1)
-    out = signal_rows(d, ds.episode_ends, ds.img, ds.cam_pose, render_true, max_episodes=max_episodes, grid=grid)
+    out = signal_rows(d, ds.episode_ends, images, ds.cam_pose, render_true, max_episodes=max_episodes, grid=grid)
     out["run"] = run.name
+    out["render"] = list(render or [])
     return out
 
 
@@ -180,9 +237,11 @@ def main(argv=None) -> int:
     p.add_argument("--json", default=None, help="also write the numbers here")
     p.add_argument("--max-episodes", type=int, default=256)
     p.add_argument("--grid", default=None, help="PNG: training views above true views at the reference poses")
+    p.add_argument("--render", nargs="*", default=None, metavar="KEY=VALUE",
+                   help="re-render the training views at the same poses under these config overrides")
     a = p.parse_args(argv)
     try:
-        res = depth_signal(a.run_dir, max_episodes=a.max_episodes, grid=a.grid)
+        res = depth_signal(a.run_dir, max_episodes=a.max_episodes, grid=a.grid, render=a.render)
     except OpgenError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

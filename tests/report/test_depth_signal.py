@@ -100,3 +100,18 @@ def test_no_pose_near_the_reference_is_one_clear_error(approaches):
 def test_cli_names_a_missing_dataset(tmp_path, capsys):
     assert main([str(tmp_path)]) == 2
     assert "dataset/dataset.zarr is missing" in capsys.readouterr().err
+
+
+def test_render_overrides_replace_nested_fields_and_name_unknown_keys():
+    from opgen_jax.compose import compose_config
+    from opgen_jax.report.depth_signal import _with_overrides
+
+    cfg = compose_config(["task=mug", "preset=smoke"])
+    new = _with_overrides(cfg, ["generator.hull.view_texture=true", "augment.renderer=generator"])
+    assert new.generator.hull.view_texture is True and new.augment.renderer == "generator"
+    assert cfg.generator.hull.view_texture is False  # the run's own config is left alone
+    assert new.generator.hull.resolution == cfg.generator.hull.resolution
+    with pytest.raises(OpgenError, match="unknown key 'generator.hull.nope'"):
+        _with_overrides(cfg, ["generator.hull.nope=1"])
+    with pytest.raises(OpgenError, match="not key=value"):
+        _with_overrides(cfg, ["augment.renderer"])
