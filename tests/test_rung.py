@@ -7,18 +7,22 @@ from opgen_jax.errors import ConfigError
 from opgen_jax.methods import generator_name
 
 
-@pytest.mark.parametrize("rung, method, generator, jitter", [
-    ("ub", "ub", "scan", 0.0),
-    ("oracle", "op_gen", "oracle", 0.0),
-    ("hull", "op_gen", "hull", 0.0),
-    ("hull_jitter", "op_gen", "hull", 0.3),
-    ("no_aug", "no_aug", None, 0.0),
+@pytest.mark.parametrize("rung, method, generator, jitter, texture", [
+    ("ub", "ub", "scan", 0.0, False),
+    ("oracle", "op_gen", "oracle", 0.0, False),
+    ("hull", "op_gen", "hull", 0.0, False),
+    ("hull_jitter", "op_gen", "hull", 0.3, False),
+    ("hull_tex", "op_gen", "hull", 0.0, True),
+    ("no_aug", "no_aug", None, 0.0, False),
 ])
-def test_each_rung_composes_its_method(rung, method, generator, jitter):
+def test_each_rung_composes_its_method(rung, method, generator, jitter, texture):
     cfg = compose_config([f"rung={rung}", "preset=smoke"])
     assert cfg.method == method
     assert generator_name(cfg) == generator
     assert cfg.policy.colour_jitter == jitter
+    assert cfg.generator.hull.view_texture is texture
+    # hull_tex renders its dataset with the generator; the smoke preset's mesh renderer elsewhere
+    assert (cfg.augment.renderer == "generator") is texture
 
 
 def test_without_a_rung_nothing_changes_and_an_unknown_rung_is_a_config_error():
