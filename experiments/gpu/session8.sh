@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The ladder of issue 15 on one GPU (docs/ladder.md): the rungs of `rung=` trained as one grouped
-# sweep (policy.group=auto: ub, oracle and hull share one vmapped program; hull_jitter, a
+# sweep (policy.group=auto: ub, oracle, hull and hull_tex share one vmapped program; hull_jitter, a
 # training option, is a group of its own), evaluated in the GT renderer, then the appearance-gap
 # probe on the hull rungs and, as time allows, the full-scan field simulator.
 #   bash experiments/gpu/session8.sh ladder        # background; poll with `poll`
@@ -9,7 +9,7 @@
 #   bash experiments/gpu/session8.sh nerf [rungs]  # eval.simulator=nerf for the named rungs (default: hull ub)
 #   bash experiments/gpu/session8.sh train [rungs] # eval.simulator=train: each policy in its own dataset's renderer
 #   bash experiments/gpu/session8.sh collect       # small files into $OUT
-# STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_jitter),
+# STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_tex),
 # PRESET (default paper), DTYPE (bfloat16), EXTRA; a CPU dry run:
 #   PRESET=smoke STEPS=20 DTYPE=float32 EXTRA="eval.n_starts=2" PYTHON=.venv/bin/python bash experiments/gpu/session8.sh ladder
 set -uo pipefail
@@ -20,7 +20,7 @@ COMMON="preset=${PRESET:-paper} task=${TASK:-mug} policy.compute_dtype=${DTYPE:-
 case "$1" in
   ladder)
     rm -f "$R/ladder.end"
-    setsid nohup bash -c "date -u +%s > $R/ladder.start; ${PYTHON:-python3} -m opgen_jax.cli run -m rung=${RUNGS:-ub,oracle,hull,hull_jitter} \
+    setsid nohup bash -c "date -u +%s > $R/ladder.start; ${PYTHON:-python3} -m opgen_jax.cli run -m rung=${RUNGS:-ub,oracle,hull,hull_tex} \
       $COMMON policy.group=auto hydra.sweep.dir=$S > $R/ladder.log 2>&1; echo \"exit \$?\" >> $R/ladder.log; \
       date -u +%s > $R/ladder.end" > /dev/null 2>&1 &
     echo "started: $S" ;;
