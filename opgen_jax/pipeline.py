@@ -477,7 +477,11 @@ class Pipeline:
         # what the report's videos show, so that it needs no simulator of its own
         results_path, rollouts_path = eval_paths(self.cfg.eval.simulator)
         record_rollouts(self.run.path(rollouts_path), rollouts, sim, self.task.bottleneck)
-        out = {"task": self.cfg.task.name, "method": self.cfg.method, "generator": generator_name(self.cfg),
+        gen = generator_name(self.cfg)
+        # generator options that change what the policy sees: opgen table gives them their own column
+        options = ["view_texture"] if gen == "hull" and self.cfg.generator.hull.view_texture else []
+        out = {"task": self.cfg.task.name, "method": self.cfg.method, "generator": gen,
+               **({"generator_options": options} if options else {}),
                "variant": self.cfg.atg.variant, "seed": self.cfg.seed, **res,
                "timings": {**(res.get("timings") or {}), "stages": dict(self.run.timings)}}
         write_json(out, self.run.path(results_path))

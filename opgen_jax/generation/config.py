@@ -122,6 +122,9 @@ class HullConfig:
         input's pose the view is that input's pixels, as a generator conditioned on the frames gives.
       view_sigma_deg: angular width of an input's weight.
       view_max_deg: inputs beyond this angle from the query's ray give no colour.
+      view_erode_px: the input masks are eroded by this many pixels before their colours are
+        projected (0: a 64 px mug's rim, one or two pixels wide, is kept; raise it for masks that
+        bleed into the table).
     """
 
     resolution: int = 64
@@ -146,6 +149,7 @@ class HullConfig:
     view_texture: bool = False
     view_sigma_deg: float = 10.0
     view_max_deg: float = 45.0
+    view_erode_px: int = 0
 
 
 @dataclasses.dataclass

@@ -441,7 +441,7 @@ def make_hull(cfg, *, task=None, device: str | None = None) -> Generator:
             at_inputs = render_hull(model, inputs.cameras, device=device)
             views = textured_views(views, inputs, np.asarray(at_inputs.depth), sigma_deg=cfg.hull.view_sigma_deg,
                                    max_deg=cfg.hull.view_max_deg, depth_tol=cfg.hull.visibility_tol * model.voxel,
-                                   erode_px=cfg.hull.color_erode_px)
+                                   erode_px=cfg.hull.view_erode_px)
         return views
 
     return Generator("hull", generate)

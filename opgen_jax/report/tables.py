@@ -115,6 +115,9 @@ def table1_column(r: dict) -> tuple[str, str | None] | None:
     if method not in NO_ATG_METHODS and r.get("variant") not in (None, "op"):
         return None
     gen = r.get("generator")
+    options = [str(o) for o in (r.get("generator_options") or [])]
+    if method == "op_gen" and options:  # e.g. the hull with view texture: "hull+view_texture"
+        return (method, "+".join([gen or DEFAULT_GENERATOR, *options]))
     if method == "op_gen" and gen not in (None, DEFAULT_GENERATOR):
         return (method, gen)
     return (method, None)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import numpy as np
 import pytest
 from scipy.stats import binomtest
@@ -166,3 +167,16 @@ def test_runs_linked_into_one_folder_are_found_once(tmp_path):
     assert sorted(r["results"]["task"] for r in runs) == ["drill", "mug"]
     _, rows = parse_table(write_table_report(agg, videos=0).read_text(), "## Table I")
     assert parse_cell(rows["mug"][0])[3:] == (3, 10) and parse_cell(rows["drill"][0])[3:] == (4, 10)
+
+
+def test_generator_options_get_their_own_column(tmp_path):
+    """The ladder's hull and hull_tex rungs (same method and generator) stay apart in Table I."""
+    make_run(tmp_path, "hull", task="mug", method="op_gen", generator="hull", narrow=(2, 10), omni=(1, 10))
+    d = make_run(tmp_path, "hull_tex", task="mug", method="op_gen", generator="hull", narrow=(5, 10), omni=(4, 10))
+    res = json.loads((d / "eval" / "results.json").read_text())
+    (d / "eval" / "results.json").write_text(json.dumps({**res, "generator_options": ["view_texture"]}))
+    header, rows = parse_table(write_table_report(tmp_path, videos=0).read_text(), "## Table I")
+    col = {h: i for i, h in enumerate(header[1:])}
+    assert parse_cell(rows["mug"][col["Narrow: OP-Gen (ours)"]])[3:] == (2, 10)
+    assert parse_cell(rows["mug"][col["Narrow: OP-Gen [hull+view_texture]"]])[3:] == (5, 10)
+    assert parse_cell(rows["mug"][col["Omni: OP-Gen [hull+view_texture]"]])[3:] == (4, 10)
