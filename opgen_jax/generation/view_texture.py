@@ -11,14 +11,16 @@ surface point, blended by the angle between the query's and the input's viewing 
 as in unstructured lumigraph rendering (Buehler et al., SIGGRAPH 2001): at an input pose the result
 is that input's pixels; away from every input it fades back to the surface's own colour. Written
 here (numpy) because no kept library does projective texturing of a few 64x64 frames onto a
-z-buffer; the projection is the generators' `project`.
+z-buffer; the projection is the generators' `project`, the sampling OpenCV's `remap`.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from opgen_jax.geometry import Cameras, Views
+from opgen_jax.geometry import Views
 from opgen_jax.geometry.host import pose_to_matrix
 
 __all__ = ["view_textured", "backproject"]
@@ -36,15 +38,14 @@ def backproject(depth: np.ndarray, poses: np.ndarray, intrinsics) -> np.ndarray:
 
 
 def _bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """`(H, W, C)` float image sampled at `(P, 2)` continuous pixel coordinates (centres at +0.5)."""
-    H, W = img.shape[:2]
-    x = np.clip(uv[:, 0] - 0.5, 0, W - 1)
-    y = np.clip(uv[:, 1] - 0.5, 0, H - 1)
-    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
-    x1, y1 = np.minimum(x0 + 1, W - 1), np.minimum(y0 + 1, H - 1)
-    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-    return ((img[y0, x0] * (1 - fx) + img[y0, x1] * fx) * (1 - fy)
-            + (img[y1, x0] * (1 - fx) + img[y1, x1] * fx) * fy)
+    """`(H, W, C)` image sampled bilinearly at `(P, 2)` continuous pixel coordinates (centres at
+    +0.5), the border replicated: OpenCV's remap."""
+    import cv2
+
+    m = (np.asarray(uv, np.float32) - 0.5).reshape(-1, 1, 2)
+    out = cv2.remap(np.asarray(img, np.float32), m[..., 0], m[..., 1], cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REPLICATE)
+    return out.reshape(len(m), -1).astype(np.float64)
 
 
 def view_textured(
@@ -128,6 +129,4 @@ def view_textured(
 
 def textured_views(rendered: Views, inputs: Views, input_depth: np.ndarray, **kw) -> Views:
     """`rendered` with its images replaced by `view_textured`'s."""
-    return Views(images=view_textured(rendered, inputs, input_depth, **kw), masks=rendered.masks,
-                 cameras=Cameras(poses=rendered.cameras.poses, intrinsics=rendered.cameras.intrinsics),
-                 depth=rendered.depth)
+    return dataclasses.replace(rendered, images=view_textured(rendered, inputs, input_depth, **kw))
