@@ -42,10 +42,14 @@ def _bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
     +0.5), the border replicated: OpenCV's remap."""
     import cv2
 
-    m = (np.asarray(uv, np.float32) - 0.5).reshape(-1, 1, 2)
+    m = (np.asarray(uv, np.float32) - 0.5).reshape(-1, 2)
+    P = len(m)
+    # remap's maps must stay under 32767 rows and columns: lay the points out in rows of 4096
+    cols = 4096
+    m = np.pad(m, ((0, -P % cols), (0, 0))).reshape(-1, cols, 2)
     out = cv2.remap(np.asarray(img, np.float32), m[..., 0], m[..., 1], cv2.INTER_LINEAR,
                     borderMode=cv2.BORDER_REPLICATE)
-    return out.reshape(len(m), -1).astype(np.float64)
+    return out.reshape(-1, out.shape[-1] if out.ndim == 3 else 1)[:P].astype(np.float64)
 
 
 def view_textured(

@@ -390,7 +390,7 @@ def write_table_report(
         lines += ["## Skipped runs", "", markdown_table(("run", "reason"), skipped, align="ll"), ""]
     if notes:
         lines += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
-    lines += ["## All runs", "", results_table(results), ""]
+    lines += ["## All runs", "", results_table(results, names=[r["name"] for r in runs]), ""]
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(lines))
     return out

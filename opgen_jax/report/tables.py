@@ -51,25 +51,30 @@ def format_sr(s: dict) -> str:
     return f"{100 * s['sr']:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]"
 
 
-def results_table(results: Sequence[dict]) -> str:
+def results_table(results: Sequence[dict], names: Sequence[str] | None = None) -> str:
     """One row per run: success (Wilson 95% interval), to-go distance, collisions, physics; with a
-    simulator column when the results come from more than one simulator."""
+    simulator column when the results come from more than one simulator, and a leading run column
+    when `names` (one per result) is given, so two runs of one method can be told apart."""
+    if names is not None and len(names) != len(results):
+        raise ValueError(f"results_table: {len(names)} names for {len(results)} results")
     sims = {r.get("simulator", "gt") for r in results}
     rows = []
-    for r in results:
+    for i, r in enumerate(results):
         for which in ("narrow", "omni"):
             s = r.get(which)
             if not s:
                 continue
             phys = s.get("physical_successes")
-            rows.append((r.get("task"), r.get("method"), r.get("variant"))
+            rows.append(((names[i],) if names is not None else ()) + (r.get("task"), r.get("method"), r.get("variant"))
                         + ((r.get("simulator", "gt"),) if len(sims) > 1 else ())
                         + (which, f"{s['successes']}/{s['n']}",
                            format_sr(s), f"{100 * s['dist_mean']:.1f} cm", s.get("collisions", ""),
                            "" if phys is None else f"{phys}/{s['n']}"))
     extra = ("simulator",) if len(sims) > 1 else ()
-    return markdown_table(("task", "method", "variant") + extra + ("starts", "successes", "success [95% CI]",
-                          "to-go", "collisions", "physical"), rows, align="lll" + "l" * len(extra) + "llrrrr")
+    lead = ("run",) if names is not None else ()
+    return markdown_table(lead + ("task", "method", "variant") + extra + ("starts", "successes", "success [95% CI]",
+                          "to-go", "collisions", "physical"), rows,
+                          align="l" * len(lead) + "lll" + "l" * len(extra) + "llrrrr")
 
 
 # --- the paper's Tables I and II, aggregated over runs ----------------------------------------

@@ -90,3 +90,18 @@ def test_hull_with_view_texture_reproduces_its_inputs_better(scene):
         both = np.asarray(out.masks) & np.asarray(inputs.masks)
         errs[tex] = np.abs(np.asarray(out.images).astype(int) - np.asarray(inputs.images).astype(int))[both].mean()
     assert errs[True] < 0.7 * errs[False], errs
+
+
+@pytest.mark.parametrize("n_points", [7, 40_000])  # 40 000 > 32 767, OpenCV remap's limit per map axis
+def test_bilinear_matches_a_float64_reference_for_any_number_of_points(n_points):
+    from scipy.ndimage import map_coordinates
+
+    from opgen_jax.generation.view_texture import _bilinear
+
+    rng = np.random.default_rng(0)
+    img = rng.uniform(0, 255, (16, 20, 3))
+    uv = rng.uniform([0.5, 0.5], [19.5, 15.5], (n_points, 2))  # inside the pixel centres: no border
+    got = _bilinear(img, uv)
+    want = np.stack([map_coordinates(img[..., c], [uv[:, 1] - 0.5, uv[:, 0] - 0.5], order=1) for c in range(3)], -1)
+    assert got.shape == (n_points, 3)
+    np.testing.assert_allclose(got, want, atol=0.05)  # remap's fixed-point weights: 1/32 px

@@ -1,6 +1,7 @@
 """The geometry table reads the training silhouettes that the generation stage wrote."""
 
 import json
+import pytest
 
 from opgen_jax.report.geometry import geometry_rows, geometry_table, main
 
@@ -46,3 +47,16 @@ def test_results_table_names_the_simulator_only_when_mixed():
     both = results_table([{"task": "mug", "method": "op_gen", "variant": "op", "narrow": s, "simulator": "gt"},
                           {"task": "mug", "method": "op_gen", "variant": "op", "narrow": s, "simulator": "nerf"}])
     assert "| simulator |" in both and "| nerf | narrow |" in both and "| gt | narrow |" in both
+
+
+def test_results_table_run_column_tells_two_runs_of_one_method_apart():
+    from opgen_jax.report.tables import results_table
+
+    s = {"n": 10, "successes": 3, "sr": 0.3, "wci": [0.1, 0.6], "dist_mean": 0.02, "collisions": 0}
+    res = [{"task": "mug", "method": "op_gen", "variant": "op", "narrow": s}] * 2
+    assert "| run |" not in results_table(res)
+    t = results_table(res, names=["rung=hull", "rung=hull_tex"])
+    rows = [ln for ln in t.splitlines() if "narrow" in ln]
+    assert rows[0].startswith("| rung=hull |") and rows[1].startswith("| rung=hull_tex |")
+    with pytest.raises(ValueError, match="2 results"):
+        results_table(res, names=["one"])
