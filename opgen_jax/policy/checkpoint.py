@@ -54,6 +54,38 @@ def _save(mgr, state: TrainState, meta: dict, what: str = "latest") -> None:
     mgr.wait_until_finished()
 
 
+def _path_shapes(tree) -> dict[str, tuple]:
+    """`{"a.b.c": shape}` of a tree's array leaves, its keys spelled alike for dataclass fields and
+    dict keys (a TrainState and the dict orbax's metadata gives for it)."""
+    def name(k):
+        for attr in ("key", "name", "idx"):
+            if hasattr(k, attr):
+                return str(getattr(k, attr))
+        return str(k)
+
+    return {".".join(name(k) for k in path): tuple(leaf.shape)
+            for path, leaf in jax.tree_util.tree_leaves_with_path(tree) if hasattr(leaf, "shape")}
+
+
+def _shape_mismatch(mgr, step: int, target) -> str | None:
+    """What differs between the stored state's array shapes and the target's, from the checkpoint's
+    metadata alone (None when they agree, or when the metadata cannot be read). Checked before the
+    restore: orbax reads the arrays concurrently, and a mismatch would leave one unretrieved error
+    per array in the log besides the one raised."""
+    try:
+        stored = _path_shapes(mgr.item_metadata(step)["state"])
+    except Exception:  # an older layout without metadata: the restore itself will tell
+        return None
+    want = _path_shapes(target)
+    if not stored:
+        return None
+    if set(stored) != set(want):
+        extra, missing = sorted(set(stored) - set(want)), sorted(set(want) - set(stored))
+        return f"other arrays (stored but not in the config: {extra[:3]}; in the config but not stored: {missing[:3]})"
+    diff = [f"{k}: stored {stored[k]}, config {want[k]}" for k in sorted(want) if stored[k] != want[k]]
+    return None if not diff else f"{len(diff)} arrays of other shapes, e.g. {'; '.join(diff[:3])}"
+
+
 def restore_checkpoint(ckpt_dir: Path, trainer: Trainer, step: int | None = None) -> tuple[TrainState, dict]:
     """Restores (state, meta) from an orbax CheckpointManager folder.
 
@@ -65,19 +97,24 @@ def restore_checkpoint(ckpt_dir: Path, trainer: Trainer, step: int | None = None
     ckpt_dir = Path(ckpt_dir).absolute()
     if not ckpt_dir.is_dir():
         raise CheckpointError(f"no checkpoint folder {ckpt_dir}")
-    mgr = ocp.CheckpointManager(ckpt_dir)
-    step = mgr.latest_step() if step is None else step
-    if step is None:
-        raise CheckpointError(f"no checkpoint in {ckpt_dir}")
-    target = trainer.abstract_state()
-    try:
-        out = mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(target),
-                                                       meta=ocp.args.JsonRestore()))
-    except Exception as e:  # orbax raises ValueError / KeyError / FileNotFoundError variously
-        raise CheckpointError(
-            f"checkpoint {ckpt_dir}/{step} does not match the policy config "
-            f"(written by an incompatible config?): {type(e).__name__}: {str(e)[:300]}"
-        ) from None
+    handlers = {"state": ocp.StandardCheckpointHandler(), "meta": ocp.JsonCheckpointHandler()}
+    with ocp.CheckpointManager(ckpt_dir, item_handlers=handlers) as mgr:  # closed after use
+        step = mgr.latest_step() if step is None else step
+        if step is None:
+            raise CheckpointError(f"no checkpoint in {ckpt_dir}")
+        target = trainer.abstract_state()
+        mismatch = _shape_mismatch(mgr, step, target)
+        if mismatch is not None:
+            raise CheckpointError(f"checkpoint {ckpt_dir}/{step} does not match the policy config "
+                                  f"(written by an incompatible config?): {mismatch}")
+        try:
+            out = mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(target),
+                                                           meta=ocp.args.JsonRestore()))
+        except Exception as e:  # orbax raises ValueError / KeyError / FileNotFoundError variously
+            raise CheckpointError(
+                f"checkpoint {ckpt_dir}/{step} does not match the policy config "
+                f"(written by an incompatible config?): {type(e).__name__}: {str(e)[:300]}"
+            ) from None
     state = out["state"]
     if not isinstance(state, TrainState):
         state = jax.tree.unflatten(jax.tree.structure(target), jax.tree.leaves(state))
@@ -108,10 +145,9 @@ def best_record(out_dir: Path) -> tuple[int, float] | None:
     best_dir = (Path(out_dir) / "checkpoints" / "best").absolute()
     if not best_dir.is_dir():
         return None
-    mgr = ocp.CheckpointManager(best_dir)
-    step = mgr.latest_step()
-    if step is None:
-        return None
-    meta = mgr.restore(step, args=ocp.args.Composite(meta=ocp.args.JsonRestore()))["meta"]
-    mgr.close()
+    with ocp.CheckpointManager(best_dir) as mgr:
+        step = mgr.latest_step()
+        if step is None:
+            return None
+        meta = mgr.restore(step, args=ocp.args.Composite(meta=ocp.args.JsonRestore()))["meta"]
     return int(step), float(meta["best_val_loss"])

@@ -145,7 +145,8 @@ def _resume_step(out_dir: Path) -> int:
     latest = (Path(out_dir) / "checkpoints" / "latest").absolute()
     if not ((Path(out_dir) / CONFIG_FILE).is_file() and latest.is_dir()):
         return 0
-    return ocp.CheckpointManager(latest).latest_step() or 0
+    with ocp.CheckpointManager(latest) as mgr:
+        return mgr.latest_step() or 0
 
 
 def train_group(

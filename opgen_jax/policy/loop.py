@@ -105,7 +105,9 @@ class ModelRun:
             except CheckpointError:
                 import orbax.checkpoint as ocp
 
-                if ocp.CheckpointManager(latest_dir.absolute()).latest_step() is not None:
+                with ocp.CheckpointManager(latest_dir.absolute()) as mgr:
+                    complete = mgr.latest_step() is not None
+                if complete:
                     raise
                 state = None  # killed before the first latest checkpoint was complete: start afresh
         if state is None:

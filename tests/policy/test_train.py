@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import logging
 
 import jax
 import numpy as np
@@ -108,7 +109,7 @@ def test_exact_resume(tmp_path, trained):
     assert other["train_loss"][0] != full["train_loss"][0]
 
 
-def test_incompatible_checkpoint_and_missing_files(tmp_path, trained):
+def test_incompatible_checkpoint_and_missing_files(tmp_path, trained, caplog):
     root, cfg, _ = trained
     with pytest.raises(CheckpointError, match="no policy folder"):
         Policy.load(tmp_path / "nothing")
@@ -123,8 +124,13 @@ def test_incompatible_checkpoint_and_missing_files(tmp_path, trained):
     blob = json.loads((bad / "config.json").read_text())
     blob["policy"]["down_dims"] = [32, 128]
     (bad / "config.json").write_text(json.dumps(blob))
-    with pytest.raises(CheckpointError, match="incompatible config"):
-        Policy.load(bad)
+    with caplog.at_level(logging.ERROR, logger="asyncio"):
+        with pytest.raises(CheckpointError, match=r"incompatible config.*arrays of other shapes.*stored"):
+            Policy.load(bad)
+        import gc
+
+        gc.collect()  # an orbax read task left failed would log "Task exception was never retrieved" here
+    assert not [r for r in caplog.records if "never retrieved" in r.getMessage()]
     # Resuming a folder with another config is refused.
     other = PolicyConfig(**{**SHORT, "lr": 3e-3})
     with pytest.raises(CheckpointError, match=r"different config.*\['lr'\]"):
