@@ -9,6 +9,8 @@
 #   bash experiments/gpu/session8.sh nerf [rungs]  # eval.simulator=nerf for the named rungs (default: hull ub)
 #   bash experiments/gpu/session8.sh train [rungs] # eval.simulator=train: each policy in its own dataset's renderer
 #   bash experiments/gpu/session8.sh collect       # small files into $OUT
+#   bash experiments/gpu/session8.sh bench         # issue 17's missing rows: fp32 M = 8, the lone step's variants
+#                                                  # (needs only the machine's own jax/flax: no wheels to carry)
 # STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_tex),
 # PRESET (default paper), DTYPE (bfloat16), EXTRA; a CPU dry run:
 #   PRESET=smoke STEPS=20 DTYPE=float32 EXTRA="eval.n_starts=2" PYTHON=.venv/bin/python bash experiments/gpu/session8.sh ladder
@@ -49,6 +51,12 @@ case "$1" in
       timeout 280 ${PYTHON:-python3} -m opgen_jax.cli eval rung=$r $COMMON eval.simulator=train "run_dir='$S/rung=$r'" 2>&1 \
         | tr '\r' '\n' | grep -E "^\| |done in" | tail -4
     done ;;
+  bench)
+    mkdir -p "$OUT/bench"; nvidia-smi -L > "$OUT/bench/card.txt" 2>&1 || true; date -u > "$OUT/bench/date.txt"
+    timeout ${T1:-150} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --group --group-sizes ${SIZES:-8} --dtypes float32 \
+      --repeats 2 --out "$OUT/bench/group_fp32.json" 2>&1 | grep -v -E "Warn|absl" | tee "$OUT/bench/group_fp32.log" | tail -6
+    timeout ${T2:-180} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --variants base flat_opt spc500 --repeats 2 \
+      --out "$OUT/bench/variants.json" 2>&1 | grep -v Warn | tee "$OUT/bench/variants.log" | tail -12 ;;
   collect)
     (cd /tmp/runs && find "$(basename "$S")" -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' \
       -o -name '*.txt' -o -name 'appearance_gap.png' -o -name 'depth_signal.png' -o -name 'stops*.png' \) -size -2M -not -path '*checkpoints*' \
