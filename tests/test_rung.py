@@ -23,6 +23,10 @@ def test_each_rung_composes_its_method(rung, method, generator, jitter, texture)
     assert cfg.generator.hull.view_texture is texture
     # hull_tex renders its dataset with the generator; the smoke preset's mesh renderer elsewhere
     assert (cfg.augment.renderer == "generator") is texture
+    # ... and meshes the hull sharper; every other rung keeps the defaults
+    default_hull = compose_config(["preset=smoke"]).generator.hull
+    sharp = (cfg.generator.hull.smooth_sigma, cfg.generator.hull.mask_margin_px)
+    assert sharp == ((0.5, -1.6) if texture else (default_hull.smooth_sigma, default_hull.mask_margin_px))
 
 
 def test_without_a_rung_nothing_changes_and_an_unknown_rung_is_a_config_error():

@@ -34,7 +34,7 @@ import numpy as np
 from opgen_jax.errors import OpgenError
 from opgen_jax.report.tables import markdown_table
 
-__all__ = ["DISTANCES_CM", "REFERENCE_CM", "depth_signal", "signal_rows", "main"]
+__all__ = ["DISTANCES_CM", "REFERENCE_CM", "depth_signal", "signal_rows", "gap_parts", "main"]
 
 DISTANCES_CM = (1.2, 1.8, 2.4, 3.0, 4.0, 5.0, 8.0, 12.0)
 """To-go distances at which the signal and the gap are measured (each trajectory's nearest pose)."""
@@ -83,8 +83,9 @@ def signal_rows(
         (bottom row) at the reference pose, 3x enlarged.
 
     Returns:
-      {"reference_cm", "rows": [{"d_cm", "n", "d_median_cm", "signal", "gap"}], "gap_near",
-       "gap_equivalent_cm"}: pixel differences on 0-255; gap_near is the gap at the reference poses;
+      {"reference_cm", "rows": [{"d_cm", "n", "d_median_cm", "signal", "gap"}], "gap_near", "gap_parts",
+       "gap_equivalent_cm"}: pixel differences on 0-255; gap_near is the gap at the reference poses
+       (`gap_parts`: where in the image it arises);
       gap_equivalent_cm the first measured distance whose signal exceeds gap_near (None if none).
     """
     d = np.asarray(distances, np.float64)
@@ -119,7 +120,30 @@ def signal_rows(
                      "gap": float(np.mean(np.abs(train_d - true_d)))})
     eq = next((r["d_cm"] for r in rows if r["signal"] > gap_near), None)
     return {"reference_cm": float(reference_cm), "n_reference": int(keep.sum()), "gap_near": gap_near,
-            "gap_equivalent_cm": eq, "rows": rows}
+            "gap_parts": gap_parts(train_ref, true_ref), "gap_equivalent_cm": eq, "rows": rows}
+
+
+def gap_parts(train: np.ndarray, true: np.ndarray) -> dict:
+    """The mean pixel gap of `(N, H, W, 3)` segmented images (object on black) split by where it
+    arises; the three parts sum to the whole gap.
+
+    Returns:
+      {"silhouette", "outline", "interior"}: the gap's share (0-255, of the whole image mean) from the
+      pixels that only one of the two silhouettes covers, from the pixels both cover within one pixel
+      of the true outline, and from those further inside; with `*_px`, pixels per image of each.
+    """
+    import cv2
+
+    train, true = np.asarray(train, np.float32), np.asarray(true, np.float32)
+    err = np.abs(train - true).mean(-1)  # (N, H, W): the per-pixel part of the mean over channels
+    m_train, m_true = train.max(-1) > 0, true.max(-1) > 0
+    inner = np.stack([cv2.erode(m.astype(np.uint8), np.ones((3, 3), np.uint8)) for m in m_true]) > 0
+    both = m_train & m_true
+    regions = {"silhouette": m_train ^ m_true, "outline": both & ~inner, "interior": both & inner}
+    n_img = len(err)
+    out = {k: float(err[r].sum() / err.size) for k, r in regions.items()}
+    out.update({f"{k}_px": float(r.sum() / max(n_img, 1)) for k, r in regions.items()})
+    return out
 
 
 def _write_grid(path, top: np.ndarray, bottom: np.ndarray) -> None:
@@ -227,8 +251,13 @@ def _table(res: dict) -> str:
     head = ("to-go (cm)", "trajectories", "median to-go (cm)", f"signal: true(d) vs true({res['reference_cm']} cm)",
             "gap: training vs true view", "signal > near gap")
     eq = res["gap_equivalent_cm"]
+    parts = res.get("gap_parts")
+    split = "" if not parts else (
+        f" Of it: {parts['silhouette']:.2f} where only one silhouette covers ({parts['silhouette_px']:.0f} px per view), "
+        f"{parts['outline']:.2f} at the true outline ({parts['outline_px']:.0f} px), "
+        f"{parts['interior']:.2f} inside ({parts['interior_px']:.0f} px).")
     return (markdown_table(head, rows) + f"\n\nNear gap (at {res['reference_cm']} cm): {res['gap_near']:.2f}/255. "
-            + (f"Gap-equivalent distance: {eq:.1f} cm." if eq is not None else "The signal never exceeds it."))
+            + (f"Gap-equivalent distance: {eq:.1f} cm." if eq is not None else "The signal never exceeds it.") + split)
 
 
 def main(argv=None) -> int:

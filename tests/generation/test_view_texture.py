@@ -105,3 +105,19 @@ def test_bilinear_matches_a_float64_reference_for_any_number_of_points(n_points)
     want = np.stack([map_coordinates(img[..., c], [uv[:, 1] - 0.5, uv[:, 0] - 0.5], order=1) for c in range(3)], -1)
     assert got.shape == (n_points, 3)
     np.testing.assert_allclose(got, want, atol=0.05)  # remap's fixed-point weights: 1/32 px
+
+
+def test_the_table_behind_an_input_never_bleeds_into_the_object(scene):
+    _, sc, inputs = scene
+    green = np.where(np.asarray(inputs.masks)[..., None], np.asarray(inputs.images), np.uint8([0, 255, 0]))
+    on_table = Views(images=green.astype(np.uint8), masks=inputs.masks, cameras=inputs.cameras, depth=inputs.depth)
+
+    def excess(img):  # how much greener than grey: the table's colour
+        img = img.astype(np.float64)
+        return img[..., 1] - 0.5 * (img[..., 0] + img[..., 2])
+
+    obj_max = max(excess(np.asarray(inputs.images)[k])[np.asarray(inputs.masks)[k]].max() for k in range(len(inputs)))
+    q = _cams([-81], [35.5])  # near input 1, off its pixel grid: samples straddle the outline
+    out = view_textured(_grey_surface(sc, q), on_table, np.asarray(inputs.depth), erode_px=0)
+    m = np.asarray(_grey_surface(sc, q).masks)[0]
+    assert excess(out[0])[m].max() <= obj_max + 2.0, (excess(out[0])[m].max(), obj_max)

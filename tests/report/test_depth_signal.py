@@ -115,3 +115,28 @@ def test_render_overrides_replace_nested_fields_and_name_unknown_keys():
         _with_overrides(cfg, ["generator.hull.nope=1"])
     with pytest.raises(OpgenError, match="not key=value"):
         _with_overrides(cfg, ["augment.renderer"])
+
+
+def test_gap_parts_put_each_kind_of_error_where_it_arises(approaches):
+    from opgen_jax.report.depth_signal import gap_parts
+
+    d, ends, cams, render = approaches
+    true = render(cams[-8:])  # near the bottleneck: the mug fills much of the view
+    same = gap_parts(true, true)
+    assert same["silhouette"] == same["outline"] == same["interior"] == same["silhouette_px"] == 0.0
+    assert same["outline_px"] > 0 and same["interior_px"] > same["outline_px"]
+    # a brightness error on the object only: no silhouette part, the rest inside and at the outline
+    obj = true.max(-1, keepdims=True) > 0
+    brighter = np.where(obj, np.clip(true.astype(np.int16) + 10, 0, 255), 0).astype(np.uint8)
+    p = gap_parts(brighter, true)
+    assert p["silhouette"] == 0.0 and p["interior"] > p["outline"] > 0.0
+    whole = float(np.mean(np.abs(brighter.astype(np.float32) - true.astype(np.float32))))
+    assert p["silhouette"] + p["outline"] + p["interior"] == pytest.approx(whole, rel=1e-5)
+    # the object shifted by two pixels: a silhouette part of two columns at each side of every row it
+    # spans (more where the handle leaves a hole)
+    shifted = np.roll(true, 2, axis=2)
+    q = gap_parts(shifted, true)
+    rows_spanned = obj[..., 0].any(2).sum(1).mean()
+    assert q["silhouette"] > 0.0 and 3.5 * rows_spanned <= q["silhouette_px"] <= 6 * rows_spanned
+    whole = float(np.mean(np.abs(shifted.astype(np.float32) - true.astype(np.float32))))
+    assert q["silhouette"] + q["outline"] + q["interior"] == pytest.approx(whole, rel=1e-5)

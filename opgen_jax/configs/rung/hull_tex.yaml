@@ -2,6 +2,9 @@
 # The ladder: OP-Gen with `hull`, its views re-coloured from the input frames by viewing angle
 # (generator.hull.view_texture) and the dataset rendered by the generator itself rather than by
 # the field fitted to its 100 views (the paper fits the field for speed; the hull renders fast).
+# The hull itself is meshed sharper (less smoothing, a tighter mask test: its near-bottleneck size
+# stays within 3 % on the six tasks, its IoU near the bottleneck rises on all six; docs/geometry.md
+# "A sharper hull"): with the generator rendering the dataset, its outline is the training images'.
 # RGB only: reads no truth. docs/ladder.md.
 defaults:
   - override /method: op_gen
@@ -9,5 +12,7 @@ defaults:
 generator:
   hull:
     view_texture: true
+    smooth_sigma: 0.5
+    mask_margin_px: -1.6
 augment:
   renderer: generator
