@@ -22,8 +22,10 @@ COMMON="preset=${PRESET:-paper} task=${TASK:-mug} policy.compute_dtype=${DTYPE:-
 case "$1" in
   ladder)
     rm -f "$R/ladder.end"
+    # one rung alone is no sweep to hydra, whose folder would then be the job number: name it
+    case "${RUNGS:-ub,oracle,hull,hull_tex}" in *,*) SUB="" ;; *) SUB="hydra.sweep.subdir='rung=${RUNGS}'" ;; esac
     setsid nohup bash -c "date -u +%s > $R/ladder.start; ${PYTHON:-python3} -m opgen_jax.cli run -m rung=${RUNGS:-ub,oracle,hull,hull_tex} \
-      $COMMON policy.group=auto hydra.sweep.dir=$S > $R/ladder.log 2>&1; echo \"exit \$?\" >> $R/ladder.log; \
+      $COMMON policy.group=auto hydra.sweep.dir=$S ${SUB:+\"$SUB\"} > $R/ladder.log 2>&1; echo \"exit \$?\" >> $R/ladder.log; \
       date -u +%s > $R/ladder.end" > /dev/null 2>&1 &
     echo "started: $S" ;;
   poll)
