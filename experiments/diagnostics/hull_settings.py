@@ -13,7 +13,6 @@ The true object is read here only to measure the generator.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -21,16 +20,6 @@ from pathlib import Path
 import numpy as np
 
 TASKS = ("drill", "mug", "plane", "coffee_pot", "bin", "fryer")
-
-
-def _setting(base, spec: str):
-    if spec == "default":
-        return base
-    kv = dict(item.split("=", 1) for item in spec.split(","))
-    unknown = sorted(set(kv) - {f.name for f in dataclasses.fields(base)})
-    if unknown:
-        raise SystemExit(f"unknown generator.hull field(s) {unknown}")
-    return dataclasses.replace(base, **{k: type(getattr(base, k))(v) for k, v in kv.items()})
 
 
 def main(argv=None) -> int:
@@ -45,6 +34,7 @@ def main(argv=None) -> int:
     from opgen_jax.generation import hull as H
     from opgen_jax.generation.oracle import gt_renderer
     from opgen_jax.generation.stage import generation_inputs, metrics_scan, silhouette_metrics
+    from opgen_jax.report.depth_signal import _with_overrides
     from opgen_jax.rundir import load_task
 
     print("| task | setting | near ratio | IoU near | IoU far | IoU at the inputs |")
@@ -63,12 +53,13 @@ def main(argv=None) -> int:
         gt = gt_renderer(task.mesh, device="cpu")
         in_masks = np.asarray(inputs.masks) > 0
         for spec in args.settings:
-            model = H.hull_model(inputs, _setting(cfg.generator.hull, spec), device="cpu")
+            over = [] if spec == "default" else [f"generator.hull.{kv}" for kv in spec.split(",")]
+            model = H.hull_model(inputs, _with_overrides(cfg, over).generator.hull, device="cpu")
 
             def masks(cams, model=model):
                 return np.asarray(H.render_hull(model, cams, device="cpu").masks)
 
-            m = silhouette_metrics(masks, lambda cams: np.asarray(gt(cams).masks), demo, scan, centre)
+            m = silhouette_metrics(masks, lambda cams, gt=gt: np.asarray(gt(cams).masks), demo, scan, centre)
             own = masks(inputs.cameras) > 0
             iou_in = float(np.mean((own & in_masks).sum((1, 2)) / np.maximum((own | in_masks).sum((1, 2)), 1)))
             print(f"| {t} | {spec} | {m['near']['area_ratio']:.3f} | {m['near']['iou']:.3f} | "

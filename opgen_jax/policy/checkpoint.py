@@ -55,15 +55,9 @@ def _save(mgr, state: TrainState, meta: dict, what: str = "latest") -> None:
 
 
 def _path_shapes(tree) -> dict[str, tuple]:
-    """`{"a.b.c": shape}` of a tree's array leaves, its keys spelled alike for dataclass fields and
-    dict keys (a TrainState and the dict orbax's metadata gives for it)."""
-    def name(k):
-        for attr in ("key", "name", "idx"):
-            if hasattr(k, attr):
-                return str(getattr(k, attr))
-        return str(k)
-
-    return {".".join(name(k) for k in path): tuple(leaf.shape)
+    """`{"a.b.c": shape}` of a tree's array leaves; simple key strings spell dataclass fields and
+    dict keys alike (a TrainState and the dict orbax's metadata gives for it)."""
+    return {jax.tree_util.keystr(path, simple=True, separator="."): tuple(leaf.shape)
             for path, leaf in jax.tree_util.tree_leaves_with_path(tree) if hasattr(leaf, "shape")}
 
 

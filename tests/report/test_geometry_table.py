@@ -1,6 +1,7 @@
 """The geometry table reads the training silhouettes that the generation stage wrote."""
 
 import json
+
 import pytest
 
 from opgen_jax.report.geometry import geometry_rows, geometry_table, main
