@@ -140,6 +140,12 @@ def evaluate_policy(
             "collision": res.collision.tolist(),
             "closed": res.closed.tolist(),  # commanded the skill (else stopped by the step limit)
             "physical": None if physical is None else physical.tolist(),
+            # where each rollout stopped, in the bottleneck's frame, and how near it ever came
+            "angle_deg": [float(a) for a in res.angle_deg],
+            "lateral": [float(v) for v in res.lateral],
+            "axial": [float(v) for v in res.axial],
+            "nearest": [float(v) for v in res.nearest],
+            "nearest_angle_deg": [float(v) for v in res.nearest_angle_deg],
         }
         out[which] = summary
         timings[which] = {

@@ -46,7 +46,10 @@ def summarize(result, physical: np.ndarray | None = None, z: float = 1.96) -> di
 
     Returns:
       {n, successes, sr, wci: [lo, hi], dist_mean, dist_median, collisions, collision_rate,
-      physical_successes, physical_sr, physical_wci, out_of_view_frac, steps_mean, closed}.
+      physical_successes, physical_sr, physical_wci, out_of_view_frac, steps_mean, closed}, and
+      the medians angle_median_deg (rotation error at the stop), lateral_median (m, across the
+      bottleneck's approach axis), nearest_median (m, the closest each rollout came) and
+      nearest_angle_median_deg (the rotation error there), where the result has them.
     """
     success = np.asarray(result.success, bool)
     n = int(success.shape[0])
@@ -70,6 +73,12 @@ def summarize(result, physical: np.ndarray | None = None, z: float = 1.96) -> di
         "physical_sr": None,
         "physical_wci": None,
     }
+    # how the stop is oriented and how near the rollouts came (results written before these existed lack them)
+    for name, field in (("angle_median_deg", "angle_deg"), ("lateral_median", "lateral"),
+                        ("nearest_median", "nearest"), ("nearest_angle_median_deg", "nearest_angle_deg")):
+        v = getattr(result, field, None)
+        if v is not None and n:
+            out[name] = float(np.median(np.asarray(v, np.float64)))
     if physical is not None:
         kp = int(np.asarray(physical, bool).sum())
         out["physical_successes"] = kp

@@ -11,6 +11,7 @@ import jax.numpy as jnp
 import jaxlie
 import numpy as np
 import trimesh
+from scipy.spatial.transform import Rotation
 from tqdm.auto import tqdm
 
 from opgen_jax.collision import EEFSpheres, WarpMesh, eef_sphere_centres, eef_spheres
@@ -34,6 +35,13 @@ class RolloutResult:
       closed: `(N,)` bool: the policy commanded close (else the step limit ended it).
       distance: `(N,)` to-go distance, m: EEF position to bottleneck position at the stop.
       angle_deg: `(N,)` rotation error to the bottleneck at the stop, degrees.
+      lateral: `(N,)` the stop's offset from the bottleneck across its approach axis (the
+        bottleneck frame's xy), m.
+      axial: `(N,)` the stop's coordinate along that axis (bottleneck frame z), m: negative
+        before the bottleneck, positive past it.
+      nearest: `(N,)` the smallest distance to the bottleneck position over the rollout, m (the
+        start included; at most `distance`).
+      nearest_angle_deg: `(N,)` the rotation error at that nearest pose, degrees.
       steps: `(N,)` motion steps executed (20 Hz actions).
       collision: `(N,)` bool: an EEF sphere penetrated the true object or the table at some pose.
       first_collision_step: `(N,)` step index of the first colliding pose, -1 if none.
@@ -56,6 +64,10 @@ class RolloutResult:
     final_poses: np.ndarray
     trajectory: np.ndarray | None = None
     timings: dict = dataclasses.field(default_factory=dict)
+    lateral: np.ndarray | None = None
+    axial: np.ndarray | None = None
+    nearest: np.ndarray | None = None
+    nearest_angle_deg: np.ndarray | None = None
 
 
 class CollisionChecker:
@@ -192,6 +204,9 @@ def rollout(
     oov = np.zeros(N, np.int64)
     frames = np.zeros(N, np.int64)
     traj = np.repeat(starts[:, None], max_steps + 1, axis=1) if record_trajectory else None
+    b = np.asarray(bottleneck, np.float64)
+    nearest = np.linalg.norm(starts[:, 4:7] - b[4:7], axis=-1).astype(np.float64)
+    nearest_pose = starts.astype(np.float64).copy()
     max_steps_a = jnp.asarray(max_steps, jnp.int32)
     thr = jnp.asarray(close_threshold, jnp.float32)
     if collision is not None and N:
@@ -225,6 +240,12 @@ def rollout(
         if record_trajectory and moved.any():
             r, j = np.nonzero(moved)
             traj[r, step_idx[r, j]] = poses[r, j]
+        if moved.any():  # the nearest pose so far, among the poses actually reached
+            dp = np.where(moved, np.linalg.norm(poses[..., 4:7] - b[4:7], axis=-1), np.inf)
+            j = np.argmin(dp, axis=1)
+            better = dp[np.arange(N), j] < nearest
+            nearest[better] = dp[np.arange(N), j][better]
+            nearest_pose[better] = poses[np.arange(N), j][better]
         if collision is not None and moved.any():
             # all N * A poses, a fixed shape (no re-tracing); the ones that did not move are ignored
             hit_all = collision.collides(poses.reshape(-1, 7)).reshape(moved.shape) & moved
@@ -246,10 +267,13 @@ def rollout(
     if record_trajectory:
         for i in range(N):  # pad after the stop with the final pose, for videos
             traj[i, steps_np[i] + 1 :] = final[i]
-    b = np.asarray(bottleneck, np.float64)
     dist = np.linalg.norm(final[:, 4:7] - b[4:7], axis=-1)
-    ang = np.degrees(np.asarray(rotation_angle(jaxlie.SE3(jnp.asarray(final, jnp.float32)),
-                                               jaxlie.SE3(jnp.asarray(b, jnp.float32)))))
+    T_b = jaxlie.SE3(jnp.asarray(b, jnp.float32))
+    ang = np.degrees(np.asarray(rotation_angle(jaxlie.SE3(jnp.asarray(final, jnp.float32)), T_b)))
+    ang_near = np.degrees(np.asarray(rotation_angle(jaxlie.SE3(jnp.asarray(nearest_pose, jnp.float32)), T_b)))
+    # the stop in the bottleneck's frame, float64 (the offsets of interest are millimetres)
+    R_b = Rotation.from_quat(b[:4], scalar_first=True).as_matrix()
+    local = (final[:, 4:7] - b[4:7]) @ R_b
     t["cycles"] = cycles
     return RolloutResult(
         success=closed & (dist < success_radius),
@@ -263,6 +287,10 @@ def rollout(
         frames=frames,
         final_poses=final,
         trajectory=traj,
+        lateral=np.linalg.norm(local[:, :2], axis=-1),
+        axial=local[:, 2].copy(),
+        nearest=np.minimum(nearest, dist),
+        nearest_angle_deg=np.broadcast_to(ang_near, (N,)).astype(np.float64),
         timings=t,
     )
 

@@ -69,7 +69,8 @@ def stop_closed(stats: dict) -> np.ndarray | None:
     return ~ran_out if int(ran_out.sum()) == len(steps) - k else None
 
 
-def stop_summary(distances: np.ndarray, radius: float = SUCCESS_RADIUS_M, closed: np.ndarray | None = None) -> dict:
+def stop_summary(distances: np.ndarray, radius: float = SUCCESS_RADIUS_M, closed: np.ndarray | None = None,
+                 *, nearest: np.ndarray | None = None, angle_deg: np.ndarray | None = None) -> dict:
     """Summary of where the rollouts of one start set stopped.
 
     Args:
@@ -77,13 +78,18 @@ def stop_summary(distances: np.ndarray, radius: float = SUCCESS_RADIUS_M, closed
       radius: the success radius, m.
       closed: `(n,)` bool, the rollouts that commanded the skill; None: unknown (then every
         distance counts as a stop, and `never_closed` is None).
+      nearest: `(n,)` the closest each rollout came to the bottleneck, m (`per_rollout.nearest`);
+        adds `came_within` (the share that came within `radius` at some step, closed or not).
+      angle_deg: `(n,)` rotation error at the stop, degrees (`per_rollout.angle_deg`); adds
+        `angle_median_deg` (of the rollouts that closed).
 
     Returns:
       `{n, n_closed, never_closed (share), mean_cm, median_cm, q10_cm, q25_cm, q75_cm, q90_cm,
       within, within_1cm, within_1.5cm, within_2cm, within_3cm}`: the quantiles are of the
       distances at the close command (None if no rollout closed); the shares are of all n
       rollouts that closed within each distance (a rollout that never closed is within none), so
-      `within` (the share within `radius`) is the success rate. `{"n": 0}` for no rollouts.
+      `within` (the share within `radius`) is the success rate; `came_within` and
+      `angle_median_deg` as above (None without `nearest` / `angle_deg`). `{"n": 0}` for no rollouts.
     """
     d = np.asarray(distances, np.float64)
     if d.size == 0:
@@ -100,6 +106,9 @@ def stop_summary(distances: np.ndarray, radius: float = SUCCESS_RADIUS_M, closed
     else:
         out.update(dict.fromkeys(("mean_cm", "median_cm", "q10_cm", "q25_cm", "q75_cm", "q90_cm")))
     out["within"] = float(np.mean(c & (d < radius)))
+    out["came_within"] = None if nearest is None else float(np.mean(np.asarray(nearest, np.float64) < radius))
+    a = None if angle_deg is None else np.asarray(angle_deg, np.float64)[c]
+    out["angle_median_deg"] = None if a is None or a.size == 0 else float(np.median(a))
     for r in STOP_RADII_CM:
         out[f"within_{r:g}cm"] = float(np.mean(c & (d < r / 100)))
     return out
@@ -107,7 +116,20 @@ def stop_summary(distances: np.ndarray, radius: float = SUCCESS_RADIUS_M, closed
 
 def stop_summaries(results: dict, radius: float = SUCCESS_RADIUS_M) -> dict[str, dict]:
     """`{start set: stop_summary}` of an `eval/results.json` dict (`stop_distances` raises for old ones)."""
-    return {w: stop_summary(d, radius, stop_closed(results[w])) for w, d in stop_distances(results).items()}
+    return {w: stop_summary(d, radius, stop_closed(results[w]), **_stop_geometry(results[w], d.size))
+            for w, d in stop_distances(results).items()}
+
+
+def _stop_geometry(stats: dict, n: int) -> dict:
+    """`nearest` and `angle_deg` of one start set's `per_rollout` where present and of length n
+    (results written before 2026-12-15's session 10 have neither)."""
+    per = stats.get("per_rollout") or {}
+    out = {}
+    for key, name in (("nearest", "nearest"), ("angle_deg", "angle_deg")):
+        v = per.get(key)
+        if v is not None and len(v) == n:
+            out[name] = np.asarray(v, np.float64)
+    return out
 
 
 def stops_note(results: dict | None) -> str | None:
@@ -132,7 +154,7 @@ def _cm(x) -> str:
 
 
 STOP_HEADER = ("n", "closed", "median (cm)", "p10 (cm)", "p90 (cm)",
-               *(f"< {r:g} cm" for r in STOP_RADII_CM), "never closed")
+               *(f"< {r:g} cm" for r in STOP_RADII_CM), "never closed", "came < 1 cm", "angle at close (°)")
 
 
 def stop_row(s: dict) -> list[str]:
@@ -140,7 +162,8 @@ def stop_row(s: dict) -> list[str]:
     if not s.get("n"):
         return ["0"] + ["–"] * (len(STOP_HEADER) - 1)
     return [str(s["n"]), str(s["n_closed"]), _cm(s["median_cm"]), _cm(s["q10_cm"]), _cm(s["q90_cm"]),
-            *(_pct(s[f"within_{r:g}cm"]) for r in STOP_RADII_CM), _pct(s["never_closed"])]
+            *(_pct(s[f"within_{r:g}cm"]) for r in STOP_RADII_CM), _pct(s["never_closed"]),
+            _pct(s.get("came_within")), "–" if s.get("angle_median_deg") is None else f"{s['angle_median_deg']:.0f}"]
 
 
 def stop_table(rows: list[tuple[list[str], dict]], first: tuple[str, ...] = ("starts",)) -> str:

@@ -1,6 +1,7 @@
 """evaluate_policy end to end on a tiny set; bench smoke; config errors."""
 
 import jax
+import numpy as np
 import jax.numpy as jnp
 import pytest
 
@@ -32,6 +33,11 @@ def test_oracle_and_close_now(task):
         assert s["wci"] == list(wilson_interval(3, 3))
         assert len(s["per_rollout"]["success"]) == 3
         assert s["per_rollout"]["closed"] == [True] * 3  # the oracle commands the skill at the goal
+        per = s["per_rollout"]
+        assert all(n <= d + 1e-9 for n, d in zip(per["nearest"], per["distance"], strict=True))
+        assert s["nearest_median"] == pytest.approx(np.median(per["nearest"]))
+        assert s["angle_median_deg"] == pytest.approx(np.median(per["angle_deg"]))
+        assert s["lateral_median"] < 0.005 + 1e-6  # the oracle closes within 5 mm of the bottleneck
     bad = evaluate_policy(lambda im, k: jnp.zeros((im.shape[0], 4, 7)).at[..., 6].set(1.0), task, cfg,
                           jax.random.PRNGKey(0), simulator=sim)
     for which in ("narrow", "omni"):

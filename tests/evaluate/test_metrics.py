@@ -50,3 +50,19 @@ def test_summarize_counts():
     assert s["dist_mean"] == pytest.approx(np.mean([0.001, 0.05, 0.002, 0.3]))
     assert s["out_of_view_frac"] == pytest.approx(4 / 20)
     assert summarize(res)["physical_successes"] is None
+
+
+def test_summarize_stop_geometry_medians():
+    n = 3
+    res = RolloutResult(
+        success=np.zeros(n, bool), closed=np.ones(n, bool), distance=np.array([0.02, 0.05, 0.09]),
+        angle_deg=np.array([10.0, 40.0, 170.0]), steps=np.full(n, 5), collision=np.zeros(n, bool),
+        first_collision_step=np.full(n, -1), out_of_view=np.zeros(n), frames=np.ones(n), final_poses=np.zeros((n, 7)),
+        lateral=np.array([0.001, 0.004, 0.03]), axial=np.array([-0.02, -0.05, 0.0]),
+        nearest=np.array([0.01, 0.05, 0.002]), nearest_angle_deg=np.array([5.0, 40.0, 90.0]),
+    )
+    s = summarize(res)
+    assert (s["angle_median_deg"], s["lateral_median"], s["nearest_median"], s["nearest_angle_median_deg"]) == (
+        40.0, 0.004, 0.01, 40.0)
+    old = RolloutResult(**{**res.__dict__, "lateral": None, "axial": None, "nearest": None, "nearest_angle_deg": None})
+    assert "nearest_median" not in summarize(old) and summarize(old)["angle_median_deg"] == 40.0

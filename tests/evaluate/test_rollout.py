@@ -134,3 +134,39 @@ def test_render_fn_simulator_masks(setup):
     inter = (a.masks & b.masks).sum(axis=(1, 2))
     union = (a.masks | b.masks).sum(axis=(1, 2))
     assert (inter / union > 0.6).all()
+
+
+def test_stop_geometry_in_the_bottleneck_frame(setup):
+    """A rollout that drives straight through the bottleneck along its approach axis, 5 mm off it
+    and rolled 30 deg: its stop (5 cm past), its offsets and its nearest pose are known exactly."""
+    import jaxlie
+
+    task, _, _ = setup
+    T_b = jaxlie.SE3(jnp.asarray(task.bottleneck, jnp.float32))
+    off = jaxlie.SE3.from_rotation_and_translation(jaxlie.SO3.from_z_radians(np.radians(30.0)),
+                                                   jnp.array([0.003, -0.004, -0.05]))
+    starts = np.asarray((T_b @ off).wxyz_xyz)[None].repeat(2, 0)
+    a = np.array([0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0], np.float32)  # 1 cm along the EEF z per step
+
+    def forward(images, key):
+        return jnp.broadcast_to(jnp.asarray(a), (images.shape[0], 4, 7))
+
+    res = _run(setup, forward, starts, max_steps=10, record_trajectory=True)
+    np.testing.assert_allclose(res.axial, 0.05, atol=1e-5)
+    np.testing.assert_allclose(res.lateral, 0.005, atol=1e-5)
+    np.testing.assert_allclose(res.angle_deg, 30.0, atol=1e-2)
+    np.testing.assert_allclose(res.distance, np.hypot(0.05, 0.005), atol=1e-5)
+    np.testing.assert_allclose(res.nearest, 0.005, atol=1e-5)  # step 5: in the bottleneck's plane
+    np.testing.assert_allclose(res.nearest_angle_deg, 30.0, atol=1e-2)
+    d_traj = np.linalg.norm(res.trajectory[..., 4:7] - task.bottleneck[4:7], axis=-1).min(axis=1)
+    np.testing.assert_allclose(res.nearest, d_traj, atol=1e-6)
+
+
+def test_nearest_is_the_start_when_moving_away(setup):
+    task, sim, _ = setup
+    starts = eval_starts(task, 3, "omni", seed=3)
+    back = np.array([0.0, 0.0, -0.01, 0.0, 0.0, 0.0, 0.0], np.float32)  # retreat along the camera's view
+    res = _run(setup, lambda im, k: jnp.broadcast_to(jnp.asarray(back), (im.shape[0], 4, 7)), starts, max_steps=8)
+    d0 = np.linalg.norm(starts[:, 4:7] - task.bottleneck[4:7], axis=1)
+    np.testing.assert_allclose(res.nearest, np.minimum(d0, res.distance), atol=1e-6)
+    assert (res.distance > d0).all()  # the starts face the object: retreating moves away

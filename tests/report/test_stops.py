@@ -27,7 +27,7 @@ STEPS = [50, 60, 70, 80, 90, 100, 110, 120, 300, 300]
 # p90 at rank 6.3: 2.5 + 0.3 * 2.5 = 3.25. Shares of all ten: < 1 cm 2, < 1.5 cm 5, < 2 cm 6, < 3 cm 7.
 ORACLE = {"n": 10, "n_closed": 8, "never_closed": 0.2, "median_cm": 1.3, "q10_cm": 0.69, "q90_cm": 3.25,
           "within": 0.2, "within_1cm": 0.2, "within_1.5cm": 0.5, "within_2cm": 0.6, "within_3cm": 0.7}
-ORACLE_ROW = ["10", "8", "1.30", "0.69", "3.25", "20%", "50%", "60%", "70%", "20%"]
+ORACLE_ROW = ["10", "8", "1.30", "0.69", "3.25", "20%", "50%", "60%", "70%", "20%", "–", "–"]
 
 
 def set_with_rollouts(d_cm, closed, steps, *, with_closed=True):
@@ -61,6 +61,24 @@ def test_summary_matches_the_hand_computation():
     assert none["median_cm"] is None and none["never_closed"] == 1.0 and none["within_3cm"] == 0.0
 
 
+def test_stop_geometry_shares_and_angle():
+    # the nearest approach of each rollout (cm): #9 came within 1 cm without closing, #3 passed 0.8 cm
+    # and closed 1.2 cm out; angles at the stop: median of the eight closed = (20 + 30) / 2
+    nearest = np.array([0.2, 0.9, 1.01, 0.8, 1.4, 1.8, 2.5, 5.0, 30.0, 0.4]) / 100
+    angle = np.array([5.0, 10.0, 15.0, 20.0, 30.0, 60.0, 90.0, 170.0, 1.0, 2.0])
+    s = stop_summary(np.asarray(D_CM) / 100, closed=np.asarray(CLOSED), nearest=nearest, angle_deg=angle)
+    assert s["came_within"] == pytest.approx(0.4) and s["within"] == pytest.approx(0.2)
+    assert s["angle_median_deg"] == pytest.approx(25.0)
+    per = set_with_rollouts(D_CM, CLOSED, STEPS)
+    per["per_rollout"].update(nearest=nearest.tolist(), angle_deg=angle.tolist())
+    from opgen_jax.report.stops import stop_row, stop_summaries
+
+    row = stop_row(stop_summaries(results(per))["narrow"])
+    assert row[-2:] == ["40%", "25"]
+    per["per_rollout"]["nearest"] = nearest[:3].tolist()  # malformed: left out, not an error
+    assert stop_summaries(results(per))["narrow"]["came_within"] is None
+
+
 def test_closing_is_read_or_inferred_from_the_step_limit():
     s = set_with_rollouts(D_CM, CLOSED, STEPS)
     np.testing.assert_array_equal(stop_closed(s), CLOSED)
@@ -91,10 +109,10 @@ def test_run_report_section(tmp_path):
     md = write_run_report(run, videos=0).read_text()
     header, rows = parse_table(md, "## Where rollouts stop")
     assert header == ["starts", "n", "closed", "median (cm)", "p10 (cm)", "p90 (cm)", "< 1 cm", "< 1.5 cm",
-                      "< 2 cm", "< 3 cm", "never closed"]
+                      "< 2 cm", "< 3 cm", "never closed", "came < 1 cm", "angle at close (°)"]
     assert rows["narrow"] == ORACLE_ROW
     # omni by hand: median of 2, 4, 6, 8 = 5; p10 at rank 0.3: 2.6; p90 at rank 2.7: 7.4; < 3 cm: 1 of 4
-    assert rows["omni"] == ["4", "4", "5.00", "2.60", "7.40", "0%", "0%", "0%", "25%", "0%"]
+    assert rows["omni"] == ["4", "4", "5.00", "2.60", "7.40", "0%", "0%", "0%", "25%", "0%", "–", "–"]
     assert (run / "report" / "stops.png").stat().st_size > 1000 and "](stops.png)" in md
     assert "label first turns on a median 0.90 cm" in md and "median 3.10 mm apart" in md
 
@@ -132,7 +150,7 @@ def test_table_report_section_and_figure(tmp_path):
     assert set(cells) == {("a", "narrow"), ("b", "narrow")}
     assert cells[("a", "narrow")] == ORACLE_ROW
     # b by hand: median (0.8 + 2) / 2 = 1.4; p10 0.5 + 0.3 * 0.3 = 0.59; p90 2 + 0.7 * 2 = 3.4
-    assert cells[("b", "narrow")] == ["4", "4", "1.40", "0.59", "3.40", "50%", "50%", "50%", "75%", "0%"]
+    assert cells[("b", "narrow")] == ["4", "4", "1.40", "0.59", "3.40", "50%", "50%", "50%", "75%", "0%", "–", "–"]
     assert "Without per-rollout distances (results written before them): old." in sec
     assert (root / "report" / "stops_cdf.png").stat().st_size > 1000
 
