@@ -1,8 +1,8 @@
 """evaluate_policy end to end on a tiny set; bench smoke; config errors."""
 
 import jax
-import numpy as np
 import jax.numpy as jnp
+import numpy as np
 import pytest
 
 from opgen_jax.errors import ConfigError
