@@ -147,6 +147,9 @@ def evaluate_policy(
             "nearest": [float(v) for v in res.nearest],
             "nearest_angle_deg": [float(v) for v in res.nearest_angle_deg],
         }
+        if res.angle_at is not None:  # {"8cm": [...]}: the rotation error on first coming that near, null if never
+            summary["per_rollout"]["angle_at"] = {
+                f"{100 * r:g}cm": [None if not np.isfinite(v) else float(v) for v in a] for r, a in res.angle_at.items()}
         out[which] = summary
         timings[which] = {
             "starts_s": res.timings["starts_s"],

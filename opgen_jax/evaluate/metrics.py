@@ -49,7 +49,8 @@ def summarize(result, physical: np.ndarray | None = None, z: float = 1.96) -> di
       physical_successes, physical_sr, physical_wci, out_of_view_frac, steps_mean, closed}, and
       the medians angle_median_deg (rotation error at the stop), lateral_median (m, across the
       bottleneck's approach axis), nearest_median (m, the closest each rollout came) and
-      nearest_angle_median_deg (the rotation error there), where the result has them.
+      nearest_angle_median_deg (the rotation error there), where the result has them; and
+      angle_at_median_deg `{"8cm": ..., ...}` where the result has `angle_at`.
     """
     success = np.asarray(result.success, bool)
     n = int(success.shape[0])
@@ -79,6 +80,10 @@ def summarize(result, physical: np.ndarray | None = None, z: float = 1.96) -> di
         v = getattr(result, field, None)
         if v is not None and n:
             out[name] = float(np.median(np.asarray(v, np.float64)))
+    angle_at = getattr(result, "angle_at", None)
+    if angle_at is not None and n:  # the median over the rollouts that came that near (None: none did)
+        out["angle_at_median_deg"] = {
+            f"{100 * r:g}cm": (float(np.nanmedian(a)) if np.isfinite(a).any() else None) for r, a in angle_at.items()}
     if physical is not None:
         kp = int(np.asarray(physical, bool).sum())
         out["physical_successes"] = kp

@@ -42,6 +42,9 @@ class RolloutResult:
       nearest: `(N,)` the smallest distance to the bottleneck position over the rollout, m (the
         start included; at most `distance`).
       nearest_angle_deg: `(N,)` the rotation error at that nearest pose, degrees.
+      angle_at: `{radius (m): (N,)}` the rotation error (degrees) at each rollout's first pose
+        within `radius` of the bottleneck position, NaN where it never came that near; radii
+        `ANGLE_RADII_M`. Only with `record_trajectory` (else None).
       steps: `(N,)` motion steps executed (20 Hz actions).
       collision: `(N,)` bool: an EEF sphere penetrated the true object or the table at some pose.
       first_collision_step: `(N,)` step index of the first colliding pose, -1 if none.
@@ -68,6 +71,7 @@ class RolloutResult:
     axial: np.ndarray | None = None
     nearest: np.ndarray | None = None
     nearest_angle_deg: np.ndarray | None = None
+    angle_at: dict | None = None
 
 
 class CollisionChecker:
@@ -111,6 +115,26 @@ class CollisionChecker:
     def collides(self, eef_poses: np.ndarray) -> np.ndarray:
         """`(M, 7)` EEF poses -> `(M,)` bool, penetration deeper than `margin`."""
         return self.clearance(eef_poses) < -self.margin
+
+
+ANGLE_RADII_M = (0.08, 0.05, 0.03)
+"""Distances at which `RolloutResult.angle_at` reads the rotation error: does a rollout turn
+towards the bottleneck's orientation as it closes in, as its training trajectories do?"""
+
+
+def _angle_at(traj: np.ndarray, steps: np.ndarray, T_b: jaxlie.SE3) -> dict:
+    """`{radius: (N,) rotation error (deg) at the first step within radius, NaN if none}`."""
+    N, S = traj.shape[:2]
+    P = jaxlie.SE3(jnp.asarray(traj.reshape(-1, 7), jnp.float32))
+    d = np.linalg.norm(np.asarray(traj[..., 4:7], np.float64) - np.asarray(T_b.translation(), np.float64), axis=-1)
+    ang = np.degrees(np.asarray(rotation_angle(P, T_b))).reshape(N, S)
+    reached = np.arange(S)[None] <= np.asarray(steps)[:, None]  # poses after the stop are padding
+    out = {}
+    for r in ANGLE_RADII_M:
+        inside = reached & (d < r)
+        first = np.argmax(inside, axis=1)
+        out[r] = np.where(inside.any(axis=1), ang[np.arange(N), first], np.nan)
+    return out
 
 
 def _advance_one(E, actions, steps, done, max_steps, threshold):
@@ -274,6 +298,9 @@ def rollout(
     # the stop in the bottleneck's frame, float64 (the offsets of interest are millimetres)
     R_b = Rotation.from_quat(b[:4], scalar_first=True).as_matrix()
     local = (final[:, 4:7] - b[4:7]) @ R_b
+    angle_at = None
+    if record_trajectory and N:
+        angle_at = _angle_at(traj, steps_np, T_b)
     t["cycles"] = cycles
     return RolloutResult(
         success=closed & (dist < success_radius),
@@ -291,6 +318,7 @@ def rollout(
         axial=local[:, 2].copy(),
         nearest=np.minimum(nearest, dist),
         nearest_angle_deg=np.broadcast_to(ang_near, (N,)).astype(np.float64),
+        angle_at=angle_at,
         timings=t,
     )
 

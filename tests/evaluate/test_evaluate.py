@@ -23,7 +23,7 @@ def task():
 
 def test_oracle_and_close_now(task):
     sim = Simulator.ground_truth(task.mesh, default_T_eef_cam(), Intrinsics.from_fov(70.0, 24, 24), device="cpu")
-    cfg = EvalConfig(n_starts=3, max_steps=100, device="cpu", physics=PhysicsConfig(hold_s=0.5))
+    cfg = EvalConfig(n_starts=3, max_steps=100, device="cpu", physics=PhysicsConfig(hold_s=0.5), record_trajectory=True)
     good = evaluate_policy(oracle_policy(sim, task.bottleneck), task, cfg, jax.random.PRNGKey(0), simulator=sim)
     assert good["simulator"] == "gt" and {"narrow", "omni", "timings"} <= set(good)
     for which in ("narrow", "omni"):
@@ -38,6 +38,7 @@ def test_oracle_and_close_now(task):
         assert s["nearest_median"] == pytest.approx(np.median(per["nearest"]))
         assert s["angle_median_deg"] == pytest.approx(np.median(per["angle_deg"]))
         assert s["lateral_median"] < 0.005 + 1e-6  # the oracle closes within 5 mm of the bottleneck
+        assert set(per["angle_at"]) == {"8cm", "5cm", "3cm"} and len(per["angle_at"]["3cm"]) == 3
     bad = evaluate_policy(lambda im, k: jnp.zeros((im.shape[0], 4, 7)).at[..., 6].set(1.0), task, cfg,
                           jax.random.PRNGKey(0), simulator=sim)
     for which in ("narrow", "omni"):

@@ -64,5 +64,7 @@ def test_summarize_stop_geometry_medians():
     s = summarize(res)
     assert (s["angle_median_deg"], s["lateral_median"], s["nearest_median"], s["nearest_angle_median_deg"]) == (
         40.0, 0.004, 0.01, 40.0)
+    with_at = RolloutResult(**{**res.__dict__, "angle_at": {0.05: np.array([np.nan, 20.0, 40.0]), 0.03: np.full(3, np.nan)}})
+    assert summarize(with_at)["angle_at_median_deg"] == {"5cm": 30.0, "3cm": None}
     old = RolloutResult(**{**res.__dict__, "lateral": None, "axial": None, "nearest": None, "nearest_angle_deg": None})
     assert "nearest_median" not in summarize(old) and summarize(old)["angle_median_deg"] == 40.0

@@ -160,6 +160,12 @@ def test_stop_geometry_in_the_bottleneck_frame(setup):
     np.testing.assert_allclose(res.nearest_angle_deg, 30.0, atol=1e-2)
     d_traj = np.linalg.norm(res.trajectory[..., 4:7] - task.bottleneck[4:7], axis=-1).min(axis=1)
     np.testing.assert_allclose(res.nearest, d_traj, atol=1e-6)
+    # it starts 5.02 cm out (within 8 cm), is 4.03 cm out after one step (within 5) and 2.05 after three
+    # (within 3), rolled 30 deg throughout
+    for r in (0.08, 0.05, 0.03):
+        np.testing.assert_allclose(res.angle_at[r], 30.0, atol=1e-2)
+    far = _run(setup, forward, starts, max_steps=1, record_trajectory=True)  # 4.03 cm out after one step
+    assert np.isfinite(far.angle_at[0.05]).all() and np.isnan(far.angle_at[0.03]).all()
 
 
 def test_nearest_is_the_start_when_moving_away(setup):
