@@ -1,0 +1,130 @@
+"""How much of `hull_tex`'s appearance gap is the hull's geometry? The same view texture (the input
+frames' pixels, weighted by viewing angle) carried through the hull and through the true object.
+
+    python experiments/diagnostics/texture_geometry.py runs/mug-hull_tex [--json out.json]
+
+At the dataset's own poses near the bottleneck (`opgen_jax.report.depth_signal`), against the GT
+renderer, it measures the near gap and its parts (silhouette / outline / interior) for three
+renderers of the training views:
+
+- `hull`: the rung as it is: the hull's silhouette and its depth (both for the views and for the
+  inputs' visibility test);
+- `true silhouette`: the `hull` images cut to, and filled out to, the true object's mask;
+- `true depth`: the texture carried through the true object's depth and masks, at the views and at
+  the inputs; where no input sees a point, the hull's own colour of the nearest hull pixel.
+
+This is a diagnostic that READS THE TRUE OBJECT (its depth and masks) to bound what better geometry
+could buy; it is never part of a method.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def renderers(run: Path):
+    from opgen_jax.demo import segment_object
+    from opgen_jax.generation.hull import hull_model, render_hull
+    from opgen_jax.generation.stage import generation_inputs
+    from opgen_jax.generation.view_texture import view_textured
+    from opgen_jax.pipeline import Pipeline
+    from opgen_jax.rundir import RunDir, load_config
+    from opgen_jax.world.render import build_scene, render
+    from scipy import ndimage
+
+    cfg = load_config(run)
+    pipe = Pipeline(cfg, RunDir(run), log=lambda _: None)
+    demo = pipe.demo()
+    hc = cfg.generator.hull
+    inputs = generation_inputs(demo, cfg.generator)[1]
+    model = hull_model(inputs, hc, device="cpu")
+    true_scene = build_scene(pipe.task.mesh, table=False, device="cpu")
+    kw = dict(sigma_deg=hc.view_sigma_deg, max_deg=hc.view_max_deg, depth_tol=hc.visibility_tol * model.voxel,
+              erode_px=hc.view_erode_px)
+    hull_at_inputs = np.asarray(render_hull(model, inputs.cameras, device="cpu").depth)
+    true_at_inputs = np.asarray(render(true_scene, inputs.cameras, shadows=False).depth)
+
+    def hull_tex(cams):
+        v = render_hull(model, cams, background=cfg.generator.background, device="cpu")
+        return v, view_textured(v, inputs, hull_at_inputs, **kw)
+
+    def true_mask(cams):
+        return np.asarray(render(true_scene, cams, shadows=False).to_views(cams).masks, bool)
+
+    def fill_to(images, from_mask, to_mask):
+        """`images` on `to_mask`, each pixel outside `from_mask` given its nearest `from_mask` pixel's colour."""
+        out = np.array(images)
+        for i in range(len(out)):
+            if from_mask[i].any():
+                _, (iy, ix) = ndimage.distance_transform_edt(~from_mask[i], return_indices=True)
+                out[i] = out[i][iy, ix]
+        return segment_object(out, to_mask)
+
+    def r_hull(cams):
+        v, img = hull_tex(cams)
+        return segment_object(img, np.asarray(v.masks))
+
+    def r_true_silhouette(cams):
+        v, img = hull_tex(cams)
+        return fill_to(img, np.asarray(v.masks, bool), true_mask(cams))
+
+    def r_true_depth(cams):
+        hv = render_hull(model, cams, background=cfg.generator.background, device="cpu")
+        tv = render(true_scene, cams, shadows=False).to_views(cams)
+        m = np.asarray(tv.masks, bool)
+        own = fill_to(np.asarray(hv.images), np.asarray(hv.masks, bool), m)  # the hull's colours, on the true mask
+        v = dataclasses.replace(tv, images=own)
+        return segment_object(view_textured(v, inputs, true_at_inputs, **kw), m)
+
+    return pipe, demo, {"hull": r_hull, "true silhouette": r_true_silhouette, "true depth": r_true_depth}
+
+
+class _Images:
+    def __init__(self, fn, cam_poses, intrinsics):
+        self.fn, self.poses, self.intr = fn, np.asarray(cam_poses, np.float32), intrinsics
+
+    def __getitem__(self, idx):
+        import jax.numpy as jnp
+
+        from opgen_jax.geometry import Cameras
+
+        return np.asarray(self.fn(Cameras(poses=jnp.asarray(self.poses[np.asarray(idx)]), intrinsics=self.intr)))
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("run_dir")
+    p.add_argument("--json", default=None)
+    p.add_argument("--max-episodes", type=int, default=256)
+    a = p.parse_args()
+    from opgen_jax.augment.dataset import load_dataset
+    from opgen_jax.geometry import Cameras
+    from opgen_jax.renderers import gt_segmented_renderer
+    from opgen_jax.report.depth_signal import signal_rows
+
+    run = Path(a.run_dir)
+    pipe, demo, fns = renderers(run)
+    ds = load_dataset(run / "dataset" / "dataset.zarr")
+    gt = gt_segmented_renderer(pipe.task.mesh, "cpu")
+    d = np.linalg.norm(np.asarray(ds.eef_pose, np.float64)[:, 4:7] - np.asarray(demo.bottleneck_pose)[None, 4:7], axis=1)
+    out = {}
+    for name, fn in fns.items():
+        res = signal_rows(d, ds.episode_ends, _Images(fn, ds.cam_pose, demo.intrinsics), ds.cam_pose,
+                          lambda poses: np.asarray(gt(Cameras(poses=poses, intrinsics=demo.intrinsics))),
+                          max_episodes=a.max_episodes)
+        out[name] = res
+        g = res["gap_parts"]
+        print(f"{name:>16}: near gap {res['gap_near']:.2f}/255 = silhouette {g['silhouette']:.2f} "
+              f"({g['silhouette_px']:.0f} px) + outline {g['outline']:.2f} + interior {g['interior']:.2f}; "
+              f"signal at 1.2 cm {res['rows'][0]['signal']:.2f}", flush=True)
+    if a.json:
+        Path(a.json).write_text(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
