@@ -237,15 +237,31 @@ def rows_from_files(paths) -> list[dict]:
     return rows
 
 
+def peak_cells(rows: list[dict]) -> list[str]:
+    """Each row's peak memory (GiB) as a table cell. The device's `peak_bytes_in_use` is the
+    process's running maximum (JAX cannot reset it), so a row whose peak does not exceed an earlier
+    row's of the same file shows only a bound, "≤ x"; "–" where none was recorded."""
+    cells, high = [], {}
+    for r in rows:
+        peak = (r.get("memory") or {}).get("peak_bytes_in_use")
+        src = r.get("source")
+        if not peak:
+            cells.append("–")
+            continue
+        bound = peak <= high.get(src, 0)
+        high[src] = max(high.get(src, 0), peak)
+        cells.append(("≤ " if bound else "") + f"{peak / 2**30:.1f}")
+    return cells
+
+
 def group_markdown(rows: list[dict]) -> str:
     """The rows as the Performance docs' markdown table (aggregate model-steps/s, speed-up, peak memory)."""
     from opgen_jax.report.tables import markdown_table
 
     body = []
-    for r in rows:
-        peak = (r.get("memory") or {}).get("peak_bytes_in_use")
+    for r, peak in zip(rows, peak_cells(rows), strict=True):
         body.append((r["dtype"], r.get("formulation", "vmap"), r["M"], f"{r['model_steps_per_s']:.0f}", f"{r['speedup_vs_M1']:.2f}",
-                     "–" if not peak else f"{peak / 2**30:.1f}", str(Path(r["source"]).parent).split("results/")[-1]))
+                     peak, str(Path(r["source"]).parent).split("results/")[-1]))
     return markdown_table(("dtype", "formulation", "M", "model-steps/s", "× M = 1", "peak GiB", "results folder"),
                           body, align="llrrrrl")
 

@@ -1,0 +1,31 @@
+"""The grouped benchmark's table: rows read back from its files and logs, and the peak memory shown
+as a bound where the process's running maximum did not grow (JAX cannot reset it)."""
+
+import json
+
+from opgen_jax.bench.policy_bench import group_markdown, peak_cells, rows_from_files
+
+GiB = 2**30
+
+
+def _row(dtype, M, rate, peak):
+    return {"dtype": dtype, "formulation": "vmap", "M": M, "model_steps_per_s": rate, "speedup_vs_M1": rate / 100.0,
+            "memory": {"peak_bytes_in_use": peak}}
+
+
+def test_peaks_after_a_larger_one_are_bounds(tmp_path):
+    # the order of session 10's run: fp32 M=1 (4 GiB), fp32 M=8 (31 GiB), then bf16 M=1 and M=8, whose
+    # own peaks the running maximum (still 31 GiB) hides
+    a = tmp_path / "results" / "a"
+    a.mkdir(parents=True)
+    (a / "g.json").write_text(json.dumps({"rows": [_row("float32", 1, 100.0, 4 * GiB), _row("float32", 8, 240.0, 31 * GiB),
+                                                   _row("bfloat16", 1, 175.0, 31 * GiB), _row("bfloat16", 8, 268.0, 31 * GiB)]}))
+    b = tmp_path / "results" / "b"
+    b.mkdir()
+    (b / "log.txt").write_text("noise\n" + json.dumps(_row("bfloat16", 1, 170.0, 2 * GiB)) + "\n")  # a log: one row a line
+    rows = rows_from_files([a / "g.json", b / "log.txt"])
+    assert [r["M"] for r in rows] == [1, 8, 1, 8, 1]
+    assert peak_cells(rows) == ["4.0", "31.0", "≤ 31.0", "≤ 31.0", "2.0"]  # each file's own running maximum
+    md = group_markdown(rows)
+    assert "| bfloat16 | vmap | 1 | 175 | 1.75 | ≤ 31.0 | a |" in md and md.count("\n") == len(rows) + 1
+    assert peak_cells([{"memory": {}}]) == ["–"]
