@@ -28,6 +28,8 @@ import numpy as np
 
 
 def renderers(run: Path):
+    from scipy import ndimage
+
     from opgen_jax.demo import segment_object
     from opgen_jax.generation.hull import hull_model, render_hull
     from opgen_jax.generation.stage import generation_inputs
@@ -35,7 +37,6 @@ def renderers(run: Path):
     from opgen_jax.pipeline import Pipeline
     from opgen_jax.rundir import RunDir, load_config
     from opgen_jax.world.render import build_scene, render
-    from scipy import ndimage
 
     cfg = load_config(run)
     pipe = Pipeline(cfg, RunDir(run), log=lambda _: None)
