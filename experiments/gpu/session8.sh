@@ -9,6 +9,8 @@
 #   bash experiments/gpu/session8.sh nerf [rungs]  # eval.simulator=nerf for the named rungs (default: hull ub)
 #   bash experiments/gpu/session8.sh train [rungs] # eval.simulator=train: each policy in its own dataset's renderer
 #   bash experiments/gpu/session8.sh collect       # small files into $OUT
+#   bash experiments/gpu/session8.sh all [rungs]   # background: ladder, then the train and nerf evaluations of
+#                                                  # [rungs] (default: every rung run), then the probe; poll, collect
 #   bash experiments/gpu/session8.sh bench         # issue 17's missing rows: fp32 M = 8, the lone step's variants
 #                                                  # (needs only the machine's own jax/flax: no wheels to carry)
 # STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_tex),
@@ -26,8 +28,18 @@ case "$1" in
     case "${RUNGS:-ub,oracle,hull,hull_tex}" in *,*) SUB="" ;; *) SUB="hydra.sweep.subdir='rung=${RUNGS}'" ;; esac
     setsid nohup bash -c "date -u +%s > $R/ladder.start; ${PYTHON:-python3} -m opgen_jax.cli run -m rung=${RUNGS:-ub,oracle,hull,hull_tex} \
       $COMMON policy.group=auto hydra.sweep.dir=$S ${SUB:+\"$SUB\"} > $R/ladder.log 2>&1; echo \"exit \$?\" >> $R/ladder.log; \
-      date -u +%s > $R/ladder.end" > /dev/null 2>&1 &
+      date -u +%s > ${END:-$R/ladder.end}" > /dev/null 2>&1 &
     echo "started: $S" ;;
+  all)
+    # one background chain, so that a short lease needs only this call, polls and the collect
+    rm -f "$R/ladder.end"
+    EVAL_RUNGS="${2:-$(echo "${RUNGS:-ub,oracle,hull,hull_tex}" | tr ',' ' ')}"
+    rm -f "$R/sweep.end"
+    setsid nohup bash -c "END=$R/sweep.end RUNGS='${RUNGS:-ub,oracle,hull,hull_tex}' bash $0 ladder; \
+      while [ ! -f $R/sweep.end ]; do sleep 5; done; \
+      { echo '== train'; bash $0 train '$EVAL_RUNGS'; echo '== nerf'; bash $0 nerf '$EVAL_RUNGS'; \
+      echo '== probe'; bash $0 probe; } >> $R/ladder.log 2>&1; date -u +%s > $R/ladder.end" > /dev/null 2>&1 &
+    echo "started: $S (then train, nerf: $EVAL_RUNGS; probe)" ;;
   poll)
     for _ in $(seq 1 $(( ${2:-240} / 5 ))); do [ -f "$R/ladder.end" ] && break; sleep 5; done
     tail -c 3000 "$R/ladder.log" | tr '\r' '\n' | grep -v -E '^\s*$|Warning|Delay kernel' | tail -6 ;;
