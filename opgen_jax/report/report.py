@@ -165,7 +165,13 @@ def _stops_section(root: Path, res: dict | None, report_dir: Path, results_exist
     """"Where rollouts stop" in simulator `sim`: the histogram of the to-go distances at the close
     command per start set, their summary table, and (`label_line`) the dataset's label onset; a
     note where the results cannot give them."""
-    from opgen_jax.report.stops import plot_stop_distances, stop_summaries, stop_table, stops_note
+    from opgen_jax.report.stops import (
+        plot_stop_distances,
+        plot_stop_geometry,
+        stop_summaries,
+        stop_table,
+        stops_note,
+    )
 
     label = _dataset_label_line(root) if label_line else []
     lines = ["## Where rollouts stop" + ("" if sim == "gt" else f" ({SIMULATOR_NAMES.get(sim, sim)})"), ""]
@@ -182,6 +188,12 @@ def _stops_section(root: Path, res: dict | None, report_dir: Path, results_exist
         lines += [f"![Where rollouts stop]({_rel(png, report_dir)})", ""]
     except Exception as e:  # a figure never sinks the report
         lines += [f"(stop histogram not drawn: {type(e).__name__}: {e})", ""]
+    try:  # results since session 10: the stops in the bottleneck's frame and the rotation on the way in
+        png = plot_stop_geometry(res, report_dir / ("stops_geometry.png" if sim == "gt" else f"stops_geometry_{sim}.png"))
+        if png is not None:
+            lines += [f"![Where the stops are, and how the rollouts were turned]({_rel(png, report_dir)})", ""]
+    except Exception as e:  # a figure never sinks the report
+        lines += [f"(stop geometry not drawn: {type(e).__name__}: {e})", ""]
     return lines + label
 
 

@@ -21,7 +21,7 @@ from opgen_jax.errors import OpgenError
 from opgen_jax.report.plots import _plt, save_figure
 
 __all__ = ["stop_distances", "stop_closed", "stop_summary", "stop_summaries", "plot_stop_distances",
-           "plot_stop_cdf", "stop_table", "stops_note", "SUCCESS_RADIUS_M", "STOP_RADII_CM"]
+           "plot_stop_cdf", "plot_stop_geometry", "stop_table", "stops_note", "SUCCESS_RADIUS_M", "STOP_RADII_CM"]
 
 SUCCESS_RADIUS_M = 0.01  # the paper's criterion: the gripper closes within 1 cm of the bottleneck
 STOP_RADII_CM = (1.0, 1.5, 2.0, 3.0)  # the summary's shares: the criterion and what lies just beyond it
@@ -249,6 +249,70 @@ def plot_stop_cdf(runs: dict[str, dict], path: str | os.PathLike, *, max_cm: flo
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6, loc="upper left")
     np.atleast_1d(axes)[0].set_ylabel("share of rollouts closed within x")
+    return save_figure(fig, path)
+
+
+def _geometry(stats: dict) -> dict | None:
+    """One start set's per-rollout stop geometry as arrays, or None where the results lack it."""
+    per = stats.get("per_rollout") or {}
+    need = ("distance", "lateral", "axial", "angle_deg")
+    if any(per.get(k) is None for k in need):
+        return None
+    n = len(per["distance"])
+    if any(len(per[k]) != n for k in need):
+        return None
+    out = {k: np.asarray(per[k], np.float64) for k in need}
+    out["success"] = np.asarray(per.get("success") or [False] * n, bool)
+    c = stop_closed(stats)
+    out["closed"] = np.ones(n, bool) if c is None else c
+    at = per.get("angle_at") or {}
+    out["angle_at"] = {k: np.array([np.nan if v is None else v for v in vals], np.float64)
+                       for k, vals in at.items() if len(vals) == n}
+    return out
+
+
+def plot_stop_geometry(results: dict, path: str | os.PathLike, *, radius: float = SUCCESS_RADIUS_M,
+                       max_cm: float = 10.0) -> Path | None:
+    """Where one run's rollouts stopped, in the bottleneck's frame, and how they were turned.
+
+    Top, per start set: each rollout's stop, its distance before the bottleneck along the approach
+    axis (-axial) against its offset across it (lateral), in cm; green succeeded, red closed
+    elsewhere, grey never closed; the dashed arc is the success radius. Bottom: the rotation error
+    to the bottleneck orientation when each rollout first came within 8, 5 and 3 cm, and at the
+    close. Needs `per_rollout.lateral`, `axial` and `angle_deg` (evaluations since 2026-12-15's
+    session 10); returns None, drawing nothing, for results without them.
+    """
+    sets = {w: g for w in START_SETS if results.get(w) and (g := _geometry(results[w])) is not None}
+    if not sets:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(2, len(sets), figsize=(5.2 * len(sets), 7.2), squeeze=False)
+    t = np.linspace(0.0, np.pi / 2, 50)
+    for j, (which, g) in enumerate(sets.items()):
+        ax = axes[0, j]
+        x = np.clip(-g["axial"] * 100, -2.0, max_cm)  # the frame's edges hold the rollouts beyond them
+        y = np.clip(g["lateral"] * 100, 0.0, max_cm)
+        for mask, colour, name in ((~g["closed"], "0.6", "never closed"), (g["closed"] & ~g["success"], "tab:red", "closed"),
+                                   (g["success"], "tab:green", f"< {radius * 100:g} cm")):
+            if mask.any():
+                ax.scatter(x[mask], y[mask], s=12, c=colour, label=f"{name} ({int(mask.sum())})", alpha=0.8)
+        ax.plot(radius * 100 * np.cos(t), radius * 100 * np.sin(t), "k--", linewidth=1)
+        ax.plot(-radius * 100 * np.cos(t), radius * 100 * np.sin(t), "k--", linewidth=1)
+        ax.set_xlabel("before the bottleneck along its approach axis (cm)")
+        ax.set_ylabel("across the axis (cm)")
+        ax.set_title(f"{which.capitalize()}: where the rollouts stopped")
+        ax.set_xlim(-2.2, max_cm + 0.2)
+        ax.set_ylim(0, max_cm + 0.2)
+        ax.set_aspect("equal", adjustable="box")
+        ax.legend(fontsize=7, loc="upper right")
+        ax = axes[1, j]
+        cols = [(f"first within {k}", v[np.isfinite(v)]) for k, v in g["angle_at"].items()]
+        cols.append(("at the close", g["angle_deg"][g["closed"]]))
+        ax.boxplot([v if v.size else [np.nan] for _, v in cols], showfliers=True)
+        ax.set_xticks(range(1, len(cols) + 1), [f"{name}\n(n={v.size})" for name, v in cols], fontsize=7)
+        ax.set_ylabel("rotation error to the bottleneck (°)")
+        ax.set_ylim(0, 180)
+        ax.grid(alpha=0.3, axis="y")
     return save_figure(fig, path)
 
 

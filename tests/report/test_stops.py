@@ -164,3 +164,25 @@ def test_figures_and_cli(tmp_path, capsys):
     assert main([str(f), "--out", str(tmp_path / "cli.png")]) == 0
     out = capsys.readouterr().out
     assert "mug/op_gen/hull narrow" in out and '"within_1.5cm": 0.5' in out and (tmp_path / "cli.png").exists()
+
+
+def test_stop_geometry_figure_in_the_run_report(tmp_path):
+    from opgen_jax.report.stops import plot_stop_geometry
+
+    run = make_run(tmp_path, "r", task="mug", method="op_gen", generator="hull", narrow=(2, 10))
+    res = results(set_with_rollouts(D_CM, CLOSED, STEPS))
+    per = res["narrow"]["per_rollout"]
+    n = len(D_CM)
+    per.update(lateral=[0.004] * n, axial=[-d / 100 for d in D_CM], angle_deg=[30.0] * n,
+               angle_at={"8cm": [50.0] * n, "5cm": [40.0] * (n - 1) + [None], "3cm": [None] * n})
+    (run / "eval" / "results.json").write_text(json.dumps(res))
+    md = write_run_report(run, videos=0).read_text()
+    png = run / "report" / "stops_geometry.png"
+    assert png.stat().st_size > 1000 and "](stops_geometry.png)" in md
+    # results from before the stop geometry existed: no figure, no link, no error
+    for key in ("lateral", "axial", "angle_deg"):
+        del per[key]
+    assert plot_stop_geometry(res, tmp_path / "old.png") is None and not (tmp_path / "old.png").exists()
+    (run / "eval" / "results.json").write_text(json.dumps(res))
+    png.unlink()
+    assert "stops_geometry" not in write_run_report(run, videos=0).read_text() and not png.exists()
