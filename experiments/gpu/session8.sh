@@ -11,8 +11,9 @@
 #   bash experiments/gpu/session8.sh collect       # small files into $OUT
 #   bash experiments/gpu/session8.sh all [rungs]   # background: ladder, then the train and nerf evaluations of
 #                                                  # [rungs] (default: every rung run), then the probe; poll, collect
-#   bash experiments/gpu/session8.sh bench         # issue 17's missing rows: fp32 M = 8, the lone step's variants
-#                                                  # (needs only the machine's own jax/flax: no wheels to carry)
+#   bash experiments/gpu/session8.sh bench         # issue 17's missing rows: M = 1, 2, 4 per dtype (SIZES, DTYPES;
+#                                                  # VARIANTS for the lone step); needs only the machine's own
+#                                                  # jax/flax: no wheels to carry
 # STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_tex),
 # PRESET (default paper), DTYPE (bfloat16), EXTRA; a CPU dry run:
 #   PRESET=smoke STEPS=20 DTYPE=float32 EXTRA="eval.n_starts=2" PYTHON=.venv/bin/python bash experiments/gpu/session8.sh ladder
@@ -66,11 +67,19 @@ case "$1" in
         | tr '\r' '\n' | grep -E "^\| |done in" | tail -4
     done ;;
   bench)
+    # one process per dtype, group sizes ascending: the device's peak memory is the process's running
+    # maximum, so each row's peak is then its own. Session 10 measured M = 1 and 8 (H200); the default
+    # fills in M = 2 and 4. VARIANTS="base flat_opt spc500" also times the lone step's candidates.
+    # A CPU dry run: BENCH_ARGS="--small --steps 5" JAX_PLATFORMS=cpu PYTHON=.venv/bin/python OUT=/tmp/o
     mkdir -p "$OUT/bench"; nvidia-smi -L > "$OUT/bench/card.txt" 2>&1 || true; date -u > "$OUT/bench/date.txt"
-    timeout ${T1:-150} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --group --group-sizes ${SIZES:-8} --dtypes float32 \
-      --repeats 2 --out "$OUT/bench/group_fp32.json" 2>&1 | grep -v -E "Warn|absl" | tee "$OUT/bench/group_fp32.log" | tail -6
-    timeout ${T2:-180} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --variants base flat_opt spc500 --repeats 2 \
-      --out "$OUT/bench/variants.json" 2>&1 | grep -v Warn | tee "$OUT/bench/variants.log" | tail -12 ;;
+    for dt in ${DTYPES:-float32 bfloat16}; do
+      timeout ${T1:-150} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --group --group-sizes ${SIZES:-1 2 4} --dtypes "$dt" ${BENCH_ARGS:-} \
+        --repeats 2 --out "$OUT/bench/group_$dt.json" 2>&1 | grep -v -E "Warn|absl|Delay kernel" | tee "$OUT/bench/group_$dt.log" | tail -6
+    done
+    if [ -n "${VARIANTS:-}" ]; then
+      timeout ${T2:-180} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --variants $VARIANTS --repeats 2 ${BENCH_ARGS:-} \
+        --out "$OUT/bench/variants.json" 2>&1 | grep -v -E "Warn|Delay kernel" | tee "$OUT/bench/variants.log" | tail -12
+    fi ;;
   collect)
     (cd /tmp/runs && find "$(basename "$S")" -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' \
       -o -name '*.txt' -o -name 'appearance_gap.png' -o -name 'depth_signal.png' -o -name 'stops*.png' \) -size -2M -not -path '*checkpoints*' \
