@@ -23,13 +23,17 @@ BANDS_M = ((0.0, 0.03), (0.03, 0.08))
 
 
 def _angles(poses: np.ndarray, bottleneck: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distances (m) and rotation errors (deg) of `(..., 7)` wxyz_xyz poses to the bottleneck."""
-    from scipy.spatial.transform import Rotation
+    """Distances (m) and rotation errors (deg, `geometry.rotation_angle`) of `(..., 7)` wxyz_xyz poses
+    to the bottleneck."""
+    import jax.numpy as jnp
+    import jaxlie
 
-    P = poses.reshape(-1, 7).astype(np.float64)
-    d = np.linalg.norm(P[:, 4:7] - bottleneck[4:7], axis=1)
-    R = Rotation.from_quat(P[:, :4], scalar_first=True)
-    a = np.degrees((R.inv() * Rotation.from_quat(bottleneck[:4], scalar_first=True)).magnitude())
+    from opgen_jax.geometry import rotation_angle
+
+    P = poses.reshape(-1, 7)
+    d = np.linalg.norm(P[:, 4:7].astype(np.float64) - bottleneck[4:7], axis=1)
+    a = np.degrees(np.asarray(rotation_angle(jaxlie.SE3(jnp.asarray(P, jnp.float32)),
+                                             jaxlie.SE3(jnp.asarray(bottleneck, jnp.float32)))))
     return d.reshape(poses.shape[:-1]), a.reshape(poses.shape[:-1])
 
 

@@ -28,12 +28,10 @@ import numpy as np
 
 
 def renderers(run: Path):
-    from scipy import ndimage
-
     from opgen_jax.demo import segment_object
     from opgen_jax.generation.hull import hull_model, render_hull
     from opgen_jax.generation.stage import generation_inputs
-    from opgen_jax.generation.view_texture import view_textured
+    from opgen_jax.generation.view_texture import fill_off_mask, view_textured
     from opgen_jax.pipeline import Pipeline
     from opgen_jax.rundir import RunDir, load_config
     from opgen_jax.world.render import build_scene, render
@@ -59,12 +57,7 @@ def renderers(run: Path):
 
     def fill_to(images, from_mask, to_mask):
         """`images` on `to_mask`, each pixel outside `from_mask` given its nearest `from_mask` pixel's colour."""
-        out = np.array(images)
-        for i in range(len(out)):
-            if from_mask[i].any():
-                _, (iy, ix) = ndimage.distance_transform_edt(~from_mask[i], return_indices=True)
-                out[i] = out[i][iy, ix]
-        return segment_object(out, to_mask)
+        return segment_object(fill_off_mask(images, from_mask), to_mask)
 
     def r_hull(cams):
         v, img = hull_tex(cams)
@@ -85,18 +78,6 @@ def renderers(run: Path):
     return pipe, demo, {"hull": r_hull, "true silhouette": r_true_silhouette, "true depth": r_true_depth}
 
 
-class _Images:
-    def __init__(self, fn, cam_poses, intrinsics):
-        self.fn, self.poses, self.intr = fn, np.asarray(cam_poses, np.float32), intrinsics
-
-    def __getitem__(self, idx):
-        import jax.numpy as jnp
-
-        from opgen_jax.geometry import Cameras
-
-        return np.asarray(self.fn(Cameras(poses=jnp.asarray(self.poses[np.asarray(idx)]), intrinsics=self.intr)))
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("run_dir")
@@ -106,7 +87,7 @@ def main() -> None:
     from opgen_jax.augment.dataset import load_dataset
     from opgen_jax.geometry import Cameras
     from opgen_jax.renderers import gt_segmented_renderer
-    from opgen_jax.report.depth_signal import signal_rows
+    from opgen_jax.report.depth_signal import _Rendered, signal_rows
 
     run = Path(a.run_dir)
     pipe, demo, fns = renderers(run)
@@ -115,7 +96,7 @@ def main() -> None:
     d = np.linalg.norm(np.asarray(ds.eef_pose, np.float64)[:, 4:7] - np.asarray(demo.bottleneck_pose)[None, 4:7], axis=1)
     out = {}
     for name, fn in fns.items():
-        res = signal_rows(d, ds.episode_ends, _Images(fn, ds.cam_pose, demo.intrinsics), ds.cam_pose,
+        res = signal_rows(d, ds.episode_ends, _Rendered(fn, ds.cam_pose, demo.intrinsics), ds.cam_pose,
                           lambda poses: np.asarray(gt(Cameras(poses=poses, intrinsics=demo.intrinsics))),
                           max_episodes=a.max_episodes)
         out[name] = res

@@ -316,7 +316,7 @@ def rollout(
         trajectory=traj,
         lateral=np.linalg.norm(local[:, :2], axis=-1),
         axial=local[:, 2].copy(),
-        nearest=np.minimum(nearest, dist),
+        nearest=nearest,  # the stop is among the poses reached: at most `distance`
         nearest_angle_deg=np.broadcast_to(ang_near, (N,)).astype(np.float64),
         angle_at=angle_at,
         timings=t,

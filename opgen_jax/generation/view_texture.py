@@ -52,6 +52,19 @@ def _bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
     return out.reshape(-1, out.shape[-1] if out.ndim == 3 else 1)[:P].astype(np.float64)
 
 
+def fill_off_mask(images: np.ndarray, masks: np.ndarray) -> np.ndarray:
+    """`(N, H, W, C)` images with every pixel outside its `(N, H, W)` mask set to the colour of the
+    nearest pixel inside it (images with an empty or full mask unchanged)."""
+    from scipy import ndimage
+
+    out = np.array(images)
+    for k in range(len(out)):
+        if masks[k].any() and not masks[k].all():
+            _, (iy, ix) = ndimage.distance_transform_edt(~masks[k], return_indices=True)
+            out[k] = out[k][iy, ix]
+    return out
+
+
 def view_textured(
     rendered: Views,
     inputs: Views,
@@ -99,16 +112,11 @@ def view_textured(
     if erode_px > 0:
         k = np.ones((2 * erode_px + 1,) * 2, np.uint8)
         masks = np.stack([cv2.erode(m.astype(np.uint8), k) > 0 for m in masks])
-    from scipy import ndimage
-
     from opgen_jax.generation.protocol import project
 
     # Off the mask, each input pixel takes its nearest object pixel's colour: bilinear sampling at the
     # outline then blends object colours only, not the table behind (a 64 px mug's rim is 1-2 px wide).
-    for k in range(len(images)):
-        if masks[k].any() and not masks[k].all():
-            _, (iy, ix) = ndimage.distance_transform_edt(~masks[k], return_indices=True)
-            images[k] = images[k][iy, ix]
+    images = fill_off_mask(images, masks)
 
     uv, z = project(P, in_poses, intr)  # (K, P, 2), (K, P)
     H, W = masks.shape[1:]

@@ -120,16 +120,16 @@ def stop_summaries(results: dict, radius: float = SUCCESS_RADIUS_M) -> dict[str,
             for w, d in stop_distances(results).items()}
 
 
-def _stop_geometry(stats: dict, n: int) -> dict:
-    """`nearest` and `angle_deg` of one start set's `per_rollout` where present and of length n
-    (results written before 2026-12-15's session 10 have neither)."""
+def _per_rollout(stats: dict, keys: tuple[str, ...], n: int) -> dict[str, np.ndarray]:
+    """The lists `keys` of one start set's `per_rollout` as float arrays, each where present and of
+    length n (results written before 2026-12-15's session 10 lack the stop geometry)."""
     per = stats.get("per_rollout") or {}
-    out = {}
-    for key, name in (("nearest", "nearest"), ("angle_deg", "angle_deg")):
-        v = per.get(key)
-        if v is not None and len(v) == n:
-            out[name] = np.asarray(v, np.float64)
-    return out
+    return {k: np.asarray(per[k], np.float64) for k in keys if per.get(k) is not None and len(per[k]) == n}
+
+
+def _stop_geometry(stats: dict, n: int) -> dict:
+    """`stop_summary`'s `nearest` and `angle_deg` arguments, where the results have them."""
+    return _per_rollout(stats, ("nearest", "angle_deg"), n)
 
 
 def stops_note(results: dict | None) -> str | None:
@@ -256,12 +256,10 @@ def _geometry(stats: dict) -> dict | None:
     """One start set's per-rollout stop geometry as arrays, or None where the results lack it."""
     per = stats.get("per_rollout") or {}
     need = ("distance", "lateral", "axial", "angle_deg")
-    if any(per.get(k) is None for k in need):
+    n = len(per.get("distance") or [])
+    out = _per_rollout(stats, need, n)
+    if len(out) < len(need):
         return None
-    n = len(per["distance"])
-    if any(len(per[k]) != n for k in need):
-        return None
-    out = {k: np.asarray(per[k], np.float64) for k in need}
     out["success"] = np.asarray(per.get("success") or [False] * n, bool)
     c = stop_closed(stats)
     out["closed"] = np.ones(n, bool) if c is None else c
