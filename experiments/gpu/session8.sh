@@ -13,7 +13,8 @@
 #                                                  # [rungs] (default: every rung run), then the probe; poll, collect
 #   bash experiments/gpu/session8.sh bench         # issue 17's missing rows: M = 1, 2, 4 per dtype (SIZES, DTYPES;
 #                                                  # VARIANTS for the lone step); needs only the machine's own
-#                                                  # jax/flax: no wheels to carry
+#                                                  # jax/flax: no wheels to carry; CONVS="lax matmul" also
+#                                                  # times policy.conv_impl=matmul
 # STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_tex),
 # PRESET (default paper), DTYPE (bfloat16), EXTRA; a CPU dry run:
 #   PRESET=smoke STEPS=20 DTYPE=float32 EXTRA="eval.n_starts=2" PYTHON=.venv/bin/python bash experiments/gpu/session8.sh ladder
@@ -72,10 +73,12 @@ case "$1" in
     # fills in M = 2 and 4. VARIANTS="base flat_opt spc500" also times the lone step's candidates.
     # A CPU dry run: BENCH_ARGS="--small --steps 5" JAX_PLATFORMS=cpu PYTHON=.venv/bin/python OUT=/tmp/o
     mkdir -p "$OUT/bench"; nvidia-smi -L > "$OUT/bench/card.txt" 2>&1 || true; date -u > "$OUT/bench/date.txt"
-    for dt in ${DTYPES:-float32 bfloat16}; do
+    # CONVS="lax matmul": the convolutions' two forms (policy.conv_impl), one process each
+    for cv in ${CONVS:-lax}; do for dt in ${DTYPES:-float32 bfloat16}; do
+      f="group_$dt"; [ "$cv" = lax ] || f="group_${dt}_$cv"
       timeout ${T1:-150} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --group --group-sizes ${SIZES:-1 2 4} --dtypes "$dt" ${BENCH_ARGS:-} \
-        --repeats 2 --out "$OUT/bench/group_$dt.json" 2>&1 | grep -v -E "Warn|absl|Delay kernel" | tee "$OUT/bench/group_$dt.log" | tail -6
-    done
+        --conv-impl "$cv" --repeats 2 --out "$OUT/bench/$f.json" 2>&1 | grep -v -E "Warn|absl|Delay kernel" | tee "$OUT/bench/$f.log" | tail -6
+    done; done
     if [ -n "${VARIANTS:-}" ]; then
       timeout ${T2:-180} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --variants $VARIANTS --repeats 2 ${BENCH_ARGS:-} \
         --out "$OUT/bench/variants.json" 2>&1 | grep -v -E "Warn|Delay kernel" | tee "$OUT/bench/variants.log" | tail -12

@@ -158,7 +158,7 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
             base = base or m * sps
             out["rows"].append({"dtype": dtype, "formulation": form, "M": m, "model_steps_per_s": m * sps, "steps_per_s": sps,
                                 "speedup_vs_M1": m * sps / base, "step_ms": 1000 * t / steps,
-                                "program_bytes": program_bytes, "memory": _memory(device),
+                                "program_bytes": program_bytes, "memory": _memory(device), "conv_impl": c.conv_impl,
                                 "finite": bool(np.isfinite(np.asarray(losses)).all())})
             if on_row is not None:
                 on_row(out["rows"][-1])
@@ -166,7 +166,7 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
     return out
 
 
-VARIANTS = ("base", "flat_opt", "spc500")
+VARIANTS = ("base", "flat_opt", "spc500", "matmul")
 
 
 def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: int = 64, steps: int = 100,
@@ -179,7 +179,8 @@ def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: 
       vector: a few large kernels instead of one small one per array; same numbers, other
       optimiser-state layout, so a trainer change would need a config switch);
     - "spc500": 5x longer scans (steps_per_call=500): what per-call dispatch and the host sync
-      still cost.
+      still cost;
+    - "matmul": the convolutions as patches times a matrix (`policy.conv_impl=matmul`).
 
     Returns:
       {"device", "dtype", "batch_size", "variants": {name: steps_per_s}}.
@@ -195,7 +196,8 @@ def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: 
     out = {"device": device.device_kind, "dtype": dtype, "batch_size": batch_size, "variants": {}}
     for v in variants:
         n = 5 * steps if v == "spc500" else steps
-        c = dataclasses.replace(cfg, batch_size=batch_size, steps_per_call=n, compute_dtype=dtype)
+        c = dataclasses.replace(cfg, batch_size=batch_size, steps_per_call=n, compute_dtype=dtype,
+                                conv_impl="matmul" if v == "matmul" else cfg.conv_impl)
         tr = Trainer(c, [device])
         if v == "flat_opt":
             tr.tx = optax.flatten(tr.tx)  # before init_state: the state carries its optimiser
@@ -260,7 +262,8 @@ def group_markdown(rows: list[dict]) -> str:
 
     body = []
     for r, peak in zip(rows, peak_cells(rows), strict=True):
-        body.append((r["dtype"], r.get("formulation", "vmap"), r["M"], f"{r['model_steps_per_s']:.0f}", f"{r['speedup_vs_M1']:.2f}",
+        form = r.get("formulation", "vmap") + (", matmul conv" if r.get("conv_impl") == "matmul" else "")
+        body.append((r["dtype"], form, r["M"], f"{r['model_steps_per_s']:.0f}", f"{r['speedup_vs_M1']:.2f}",
                      peak, str(Path(r["source"]).parent).split("results/")[-1]))
     return markdown_table(("dtype", "formulation", "M", "model-steps/s", "× M = 1", "peak GiB", "results folder"),
                           body, align="llrrrrl")
@@ -279,6 +282,8 @@ def main():
     ap.add_argument("--group-sizes", type=int, nargs="+", default=[1, 2, 4, 8])
     ap.add_argument("--dtypes", nargs="+", default=["bfloat16", "float32"])
     ap.add_argument("--formulations", nargs="+", default=["vmap"], help="vmap and/or loop (GroupTrainer)")
+    ap.add_argument("--conv-impl", default="lax", choices=["lax", "matmul"],
+                    help="the convolutions' form (policy.conv_impl) for --group and the plain benchmark")
     ap.add_argument("--variants", nargs="*", help=f"time the lone step's candidate fusions {VARIANTS}")
     ap.add_argument("--out", help="write the JSON result here")
     args = ap.parse_args()
@@ -286,6 +291,7 @@ def main():
         print(group_markdown(rows_from_files(args.table)))
         return
     kw = dict(SMALL) if args.small else {}
+    kw["conv_impl"] = args.conv_impl
     if args.variants is not None:
         res = bench_step_variants(tuple(args.variants) or VARIANTS, args.dtypes[0], args.batch_sizes[0], args.steps,
                                   cfg=PolicyConfig(**kw), repeats=args.repeats, num_points=256 if args.small else 2048)

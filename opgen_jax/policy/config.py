@@ -6,6 +6,7 @@ import dataclasses
 from typing import Any
 
 from opgen_jax.errors import ConfigError
+from opgen_jax.policy.conv import CONV_IMPLS
 
 __all__ = ["PolicyConfig", "ARCH_FIELDS", "SCHEDULE_FIELDS"]
 
@@ -50,6 +51,10 @@ class PolicyConfig:
       val_max_samples: validation samples scored at each evaluation (fixed set, fixed key).
       steps_per_call: training steps fused into one jitted lax.scan call.
       compute_dtype: "float32" or "bfloat16" (parameters stay float32).
+      conv_impl: "lax" (lax.conv_general_dilated) or "matmul" (the same convolutions as patches
+        times a matrix, `opgen_jax.policy.conv`: vmapped for grouped training they become batched
+        matrix products instead of one grouped convolution). Same parameters and checkpoints; the
+        numbers differ only by summation order.
       num_devices: data-parallel devices (0 = all local devices).
       group: grouped training of a sweep's jobs (`opgen run -m ... policy.group=auto`,
         docs/grouped-training.md): "off" trains each job alone; "auto" trains the jobs whose
@@ -93,6 +98,7 @@ class PolicyConfig:
     val_max_samples: int = 1024
     steps_per_call: int = 100
     compute_dtype: str = "float32"
+    conv_impl: str = "lax"
     num_devices: int = 0
     group: str = "off"
 
@@ -123,6 +129,8 @@ class PolicyConfig:
             bad("num_inference_steps", f"must be in (0, num_train_timesteps={self.num_train_timesteps}]")
         if self.compute_dtype not in ("float32", "bfloat16"):
             bad("compute_dtype", "must be 'float32' or 'bfloat16'")
+        if self.conv_impl not in CONV_IMPLS:
+            bad("conv_impl", f"must be one of {CONV_IMPLS}")
         if not 0.0 <= self.val_fraction < 1.0:
             bad("val_fraction", "must be in [0, 1)")
         for name in ("batch_size", "num_steps", "eval_every", "steps_per_call", "val_max_samples"):

@@ -24,11 +24,12 @@ class PolicyNet(nn.Module):
     n_groups: int = 8
     step_embed_dim: int = 256
     dtype: Any = jnp.float32
+    conv: str = "lax"
 
     def setup(self):
-        self.encoder = ResNet18GN(self.resnet_width, self.dtype)
+        self.encoder = ResNet18GN(self.resnet_width, self.dtype, self.conv)
         self.unet = ConditionalUnet1D(self.down_dims, self.kernel_size, self.n_groups,
-                                      self.step_embed_dim, self.dtype)
+                                      self.step_embed_dim, self.dtype, self.conv)
 
     def encode(self, images):
         """images: (B, h, w, 3) in [-1, 1] (already cropped) -> (B, 8 * resnet_width) features."""
@@ -45,4 +46,4 @@ class PolicyNet(nn.Module):
 def make_net(cfg: PolicyConfig) -> PolicyNet:
     dtype = jnp.bfloat16 if cfg.compute_dtype == "bfloat16" else jnp.float32
     return PolicyNet(cfg.resnet_width, tuple(cfg.down_dims), cfg.kernel_size, cfg.n_groups,
-                     cfg.diffusion_step_embed_dim, dtype)
+                     cfg.diffusion_step_embed_dim, dtype, cfg.conv_impl)

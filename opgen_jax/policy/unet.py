@@ -9,6 +9,8 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
+from opgen_jax.policy.conv import conv_function
+
 __all__ = ["ConditionalUnet1D", "sinusoidal_embedding"]
 
 
@@ -33,10 +35,12 @@ class _Conv1dBlock(nn.Module):
     kernel_size: int
     n_groups: int
     dtype: Any = jnp.float32
+    conv: str = "lax"
 
     @nn.compact
     def __call__(self, x):  # x: (B, L, C), channels last
-        x = nn.Conv(self.features, (self.kernel_size,), padding=self.kernel_size // 2, dtype=self.dtype)(x)
+        x = nn.Conv(self.features, (self.kernel_size,), padding=self.kernel_size // 2, dtype=self.dtype,
+                    conv_general_dilated=conv_function(self.conv))(x)
         x = nn.GroupNorm(self.n_groups, dtype=self.dtype)(x)
         return jax.nn.mish(x)
 
@@ -46,17 +50,19 @@ class _CondResBlock1D(nn.Module):
     kernel_size: int
     n_groups: int
     dtype: Any = jnp.float32
+    conv: str = "lax"
 
     @nn.compact
     def __call__(self, x, cond):
-        out = _Conv1dBlock(self.features, self.kernel_size, self.n_groups, self.dtype)(x)
+        out = _Conv1dBlock(self.features, self.kernel_size, self.n_groups, self.dtype, self.conv)(x)
         # FiLM: per-channel scale and bias predicted from the condition, broadcast over time.
         film = nn.Dense(2 * self.features, dtype=self.dtype)(jax.nn.mish(cond))
         scale, bias = jnp.split(film[:, None, :], 2, axis=-1)
         out = scale * out + bias
-        out = _Conv1dBlock(self.features, self.kernel_size, self.n_groups, self.dtype)(out)
+        out = _Conv1dBlock(self.features, self.kernel_size, self.n_groups, self.dtype, self.conv)(out)
         if x.shape[-1] != self.features:
-            x = nn.Conv(self.features, (1,), dtype=self.dtype, name="residual")(x)
+            x = nn.Conv(self.features, (1,), dtype=self.dtype, conv_general_dilated=conv_function(self.conv),
+                        name="residual")(x)
         return out + x
 
 
@@ -69,6 +75,8 @@ class ConditionalUnet1D(nn.Module):
       n_groups: GroupNorm groups (8).
       step_embed_dim: sinusoidal step embedding size (256).
       dtype: compute dtype.
+      conv: "lax" (lax.conv_general_dilated) or "matmul" (`opgen_jax.policy.conv`: the same function
+        as patches times a matrix, which vmaps into batched matrix products for grouped training).
     """
 
     down_dims: tuple[int, ...] = (256, 512, 1024)
@@ -76,6 +84,7 @@ class ConditionalUnet1D(nn.Module):
     n_groups: int = 8
     step_embed_dim: int = 256
     dtype: Any = jnp.float32
+    conv: str = "lax"
 
     @nn.compact
     def __call__(self, sample, timestep, global_cond):
@@ -95,7 +104,8 @@ class ConditionalUnet1D(nn.Module):
         emb = nn.Dense(4 * self.step_embed_dim, dtype=self.dtype, name="step_mlp_0")(emb)
         emb = nn.Dense(self.step_embed_dim, dtype=self.dtype, name="step_mlp_1")(jax.nn.mish(emb))
         cond = jnp.concatenate([emb, global_cond.astype(emb.dtype)], axis=-1)
-        blk = lambda f, name: _CondResBlock1D(f, self.kernel_size, self.n_groups, self.dtype, name=name)  # noqa: E731
+        cf = conv_function(self.conv)
+        blk = lambda f, name: _CondResBlock1D(f, self.kernel_size, self.n_groups, self.dtype, self.conv, name=name)  # noqa: E731
 
         skips = []
         n_levels = len(self.down_dims)
@@ -104,7 +114,8 @@ class ConditionalUnet1D(nn.Module):
             x = blk(f, f"down{i}_1")(x, cond)
             skips.append(x)
             if i < n_levels - 1:
-                x = nn.Conv(f, (3,), strides=(2,), padding=1, dtype=self.dtype, name=f"downsample{i}")(x)
+                x = nn.Conv(f, (3,), strides=(2,), padding=1, dtype=self.dtype, conv_general_dilated=cf,
+                            name=f"downsample{i}")(x)
         mid = self.down_dims[-1]
         x = blk(mid, "mid_0")(x, cond)
         x = blk(mid, "mid_1")(x, cond)
@@ -113,9 +124,16 @@ class ConditionalUnet1D(nn.Module):
             x = jnp.concatenate([x, skips.pop()], axis=-1)
             x = blk(f, f"up{j}_0")(x, cond)
             x = blk(f, f"up{j}_1")(x, cond)
-            # PyTorch ConvTranspose1d(k=4, s=2, p=1) == lax padding k-1-p = 2 on each side.
-            x = nn.ConvTranspose(f, (4,), strides=(2,), padding=((2, 2),), dtype=self.dtype,
-                                 name=f"upsample{j}")(x)
-        x = _Conv1dBlock(self.down_dims[0], self.kernel_size, self.n_groups, self.dtype, name="final_block")(x)
-        x = nn.Conv(action_dim, (1,), dtype=self.dtype, name="final_conv")(x)
+            # PyTorch ConvTranspose1d(k=4, s=2, p=1) == lax padding k-1-p = 2 on each side. flax's
+            # ConvTranspose (kernel not flipped) is a convolution of the input dilated by the stride,
+            # which is how the matmul form computes it (same parameter names and shapes).
+            if self.conv == "lax":
+                x = nn.ConvTranspose(f, (4,), strides=(2,), padding=((2, 2),), dtype=self.dtype,
+                                     name=f"upsample{j}")(x)
+            else:
+                x = nn.Conv(f, (4,), padding=((2, 2),), input_dilation=(2,), dtype=self.dtype,
+                            conv_general_dilated=cf, name=f"upsample{j}")(x)
+        x = _Conv1dBlock(self.down_dims[0], self.kernel_size, self.n_groups, self.dtype, self.conv,
+                         name="final_block")(x)
+        x = nn.Conv(action_dim, (1,), dtype=self.dtype, conv_general_dilated=cf, name="final_conv")(x)
         return x.astype(jnp.float32)
