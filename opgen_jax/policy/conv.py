@@ -58,18 +58,18 @@ def matmul_conv(lhs, rhs, window_strides: Sequence[int], padding, lhs_dilation=N
     lhs_dil = tuple(lhs_dilation or (1,) * nd)
     rhs_dil = tuple(rhs_dilation or (1,) * nd)
     if isinstance(padding, str):
-        dilated_in = [(s - 1) * d + 1 for s, d in zip(lhs.shape[1:-1], lhs_dil)]
-        dilated_win = [(w - 1) * d + 1 for w, d in zip(window, rhs_dil)]
+        dilated_in = [(s - 1) * d + 1 for s, d in zip(lhs.shape[1:-1], lhs_dil, strict=True)]
+        dilated_win = [(w - 1) * d + 1 for w, d in zip(window, rhs_dil, strict=True)]
         padding = lax.padtype_to_pads(dilated_in, dilated_win, strides, padding)
     # padding and input dilation in one lax.pad (interior padding inserts the dilation's zeros;
     # a negative edge crops, as in lax.conv_general_dilated)
     zero = jnp.zeros((), lhs.dtype)
-    x = lax.pad(lhs, zero, [(0, 0, 0), *((lo, hi, d - 1) for (lo, hi), d in zip(padding, lhs_dil)), (0, 0, 0)])
+    x = lax.pad(lhs, zero, [(0, 0, 0), *((lo, hi, d - 1) for (lo, hi), d in zip(padding, lhs_dil, strict=True)), (0, 0, 0)])
     out = [(x.shape[1 + i] - (window[i] - 1) * rhs_dil[i] - 1) // strides[i] + 1 for i in range(nd)]
     cols = []
     for offs in itertools.product(*(range(w) for w in window)):  # row-major: matches rhs's (*window, C) order
-        start = (0, *(o * d for o, d in zip(offs, rhs_dil)), 0)
-        limit = (x.shape[0], *(st + (n - 1) * s + 1 for st, n, s in zip(start[1:-1], out, strides)), x.shape[-1])
+        start = (0, *(o * d for o, d in zip(offs, rhs_dil, strict=True)), 0)
+        limit = (x.shape[0], *(st + (n - 1) * s + 1 for st, n, s in zip(start[1:-1], out, strides, strict=True)), x.shape[-1])
         cols.append(lax.slice(x, start, limit, (1, *strides, 1)))
     patches = jnp.concatenate(cols, axis=-1) if len(cols) > 1 else cols[0]
     kernel = rhs.reshape(-1, rhs.shape[-1])

@@ -47,7 +47,7 @@ def test_matmul_conv_equals_lax_float64(shape, window, strides, padding, lhs_dil
         # and its gradient with respect to both operands
         f = lambda a, b, conv: jnp.sum(jnp.sin(conv(a, b, strides, padding, lhs_dilation=lhs_dil,  # noqa: E731
                                                     rhs_dilation=rhs_dil, dimension_numbers=dn)))
-        for g, w in zip(jax.grad(f, (0, 1))(x, k, matmul_conv), jax.grad(f, (0, 1))(x, k, lax.conv_general_dilated)):
+        for g, w in zip(jax.grad(f, (0, 1))(x, k, matmul_conv), jax.grad(f, (0, 1))(x, k, lax.conv_general_dilated), strict=True):
             np.testing.assert_allclose(g, w, rtol=1e-10, atol=1e-10)
 
 
