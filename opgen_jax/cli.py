@@ -398,6 +398,38 @@ def _usage() -> str:
     return "\n".join(lines)
 
 
+def compilation_cache() -> str | None:
+    """Turns on JAX's persistent compilation cache for this process and its children.
+
+    Every `opgen` command compiles its stages afresh (a paper-preset evaluation after the run that
+    trained it compiles the renderer and the sampler again: tens of seconds of a GPU lease), and a
+    sweep's jobs, an `opgen eval` in another simulator, the report tools run the same programs. A
+    cached executable is the one XLA compiled, keyed by the program, the jax version and the
+    device, so no number changes. Where: `$OPGEN_XLA_CACHE` (`0` turns it off), else
+    `~/.cache/opgen_jax/xla`; a `JAX_COMPILATION_CACHE_DIR` the user set wins. A folder that cannot
+    be made leaves the cache off (the command runs, compiling as before).
+
+    Returns:
+      The cache folder, or None where it is off.
+    """
+    if "JAX_COMPILATION_CACHE_DIR" in os.environ:
+        return os.environ["JAX_COMPILATION_CACHE_DIR"]
+    choice = os.environ.get("OPGEN_XLA_CACHE", "")
+    if choice == "0":
+        return None
+    path = os.path.abspath(os.path.expanduser(choice or os.path.join("~", ".cache", "opgen_jax", "xla")))
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return None
+    if not os.access(path, os.W_OK):
+        return None
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = path  # read at jax's import, and by child processes
+    if "jax" in sys.modules:  # already imported: its flag was read then
+        sys.modules["jax"].config.update("jax_compilation_cache_dir", path)
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if hasattr(sys.stdout, "reconfigure"):  # stage logs line by line also when stdout is a file or a pipe
@@ -410,6 +442,7 @@ def main(argv: list[str] | None = None) -> int:
     # with it, and jobs of a sweep (joblib launcher) may share one card, so allocate on demand
     # (measured: five paper-preset runs side by side on one H100). An explicit setting wins.
     os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
+    compilation_cache()
     try:
         if command not in COMMANDS:
             raise ConfigError(f"unknown command '{command}'; valid: {', '.join(COMMANDS)}")
