@@ -129,6 +129,30 @@ def register_configs() -> None:
 # back into the library's own classes, lists into tuples where the field is a tuple.
 
 _MIRRORS: dict[type, type] = {}
+_MIRROR_PREFIX = "_Mirror_"
+
+
+def __getattr__(name: str):
+    """`opgen_jax.config._Mirror_<Class>`: each mirror is reachable by its qualified name, so that
+    pickle and cloudpickle (hydra's joblib launcher sends configs to its workers and back) pickle
+    it by reference. Pickled by value, a dynamic dataclass comes back with its fields' `MISSING`
+    as a new object, which cloudpickle then writes into the live class, and OmegaConf afterwards
+    takes every field with a default factory for a missing value (seen: `opgen run -m ...
+    policy.group=auto hydra/launcher=joblib` failed after its first pass)."""
+    if name.startswith(_MIRROR_PREFIX):
+        for cls in _config_classes(OpgenConfig):
+            if cls.__name__ == name[len(_MIRROR_PREFIX):]:
+                return _mirror(cls)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _config_classes(cls: type) -> list[type]:
+    """`cls` and every dataclass nested in it, depth first."""
+    out = [cls]
+    for tp in typing.get_type_hints(cls).values():
+        if dataclasses.is_dataclass(tp):
+            out += [c for c in _config_classes(tp) if c not in out]
+    return out
 
 
 def _mirror(cls: type) -> type:
@@ -152,6 +176,7 @@ def _mirror(cls: type) -> type:
         fields.append((f.name, tp, default))
     mirror = dataclasses.make_dataclass(cls.__name__, fields)
     mirror.__doc__ = cls.__doc__
+    mirror.__module__, mirror.__qualname__ = __name__, _MIRROR_PREFIX + cls.__name__  # see __getattr__
     mirror.__opgen_original__ = cls
     _MIRRORS[cls] = mirror
     return mirror
