@@ -23,7 +23,7 @@ from opgen_jax.compose import (
     with_resolved_preset,
 )
 from opgen_jax.errors import ConfigError
-from opgen_jax.runlock import acquire_run_lock, release_run_lock
+from opgen_jax.runlock import acquire_run_lock, held_run_locks, release_run_lock
 from opgen_jax.validate import rewrite_overrides, validate_config
 from opgen_jax.warp_init import init_warp
 
@@ -264,7 +264,16 @@ def _hydra_app(command: str, argv: list[str], fn=None) -> None:
             cfg = typed_config(dcfg)
         if cfg.run_dir is None and hc.mode == RunMode.MULTIRUN:
             cfg.run_dir = str(Path(hc.sweep.dir) / (hc.sweep.subdir or str(hc.job.num)))
-        (fn or COMMANDS[command][0])(cfg)
+        before = set(held_run_locks())
+        try:
+            (fn or COMMANDS[command][0])(cfg)
+        finally:
+            if hc.mode == RunMode.MULTIRUN:
+                # a launcher's worker process (joblib's are reused) runs job after job: each job's
+                # run lock ends with the job, or a later pass of the sweep on that folder, in
+                # another worker, would find it held
+                for key in set(held_run_locks()) - before:
+                    release_run_lock(key)
 
     saved = sys.argv
     try:
@@ -355,8 +364,13 @@ def _grouped_multirun(command: str, overrides: list[str]) -> int:
     for r in records:
         cfg = compose_config(r["overrides"])
         cfg.run_dir = r["run_dir"]  # as the job set it (a path with '=' needs no override quoting here)
+        acquire_run_lock(r["run_dir"])  # held while this process trains the group
         pipes.append(Pipeline(cfg, RunDir(Path(r["run_dir"]))))
-    Pipeline.policy_groups(pipes)
+    try:
+        Pipeline.policy_groups(pipes)
+    finally:
+        for r in records:  # the jobs of the next pass take them (in workers, with joblib)
+            release_run_lock(r["run_dir"])
     shutil.rmtree(manifest, ignore_errors=True)
     print(f"sweep: policy.group: policies trained; `opgen {command}` per job")
     _hydra_app(command, ["--multirun", *pinned, *sweep_naming(pinned)])

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from opgen_jax.errors import ConfigError
 
-__all__ = ["RunLockedError", "acquire_run_lock", "release_run_lock", "lock_holder", "LOCK_NAME"]
+__all__ = ["RunLockedError", "acquire_run_lock", "held_run_locks", "release_run_lock", "lock_holder", "LOCK_NAME"]
 
 LOCK_NAME = ".lock"
 
@@ -89,6 +89,11 @@ def acquire_run_lock(run_dir: str | os.PathLike, *, command: str | None = None) 
     f.flush()
     _HELD[key] = f
     return path
+
+
+def held_run_locks() -> list[Path]:
+    """The (resolved) run folders whose lock this process holds."""
+    return list(_HELD)
 
 
 def release_run_lock(run_dir: str | os.PathLike | None = None) -> None:

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -228,3 +229,25 @@ def test_stage_records_carry_sizes_and_checksums(finished_run):
     assert files and all(k.startswith("dataset/dataset.zarr/") for k in files)
     size, crc = files["dataset/dataset.zarr/data/img/.zarray"]
     assert size == (finished_run / "dataset/dataset.zarr/data/img/.zarray").stat().st_size and crc >= 0
+
+
+def test_a_sweep_job_releases_its_lock_when_it_ends(tmp_path):
+    """A launcher's worker runs job after job (joblib reuses its processes), and a grouped sweep
+    comes back to each folder in a later pass: a job's lock must end with the job."""
+    from opgen_jax.cli import _hydra_app
+    from opgen_jax.runlock import acquire_run_lock, held_run_locks
+
+    taken = []
+
+    def job(cfg):
+        acquire_run_lock(cfg.run_dir)
+        taken.append(Path(cfg.run_dir).resolve())
+        assert taken[-1] in held_run_locks()  # held while the job runs
+
+    _hydra_app("demo", ["--multirun", "seed=0,1", "preset=smoke", f"hydra.sweep.dir={tmp_path}"], fn=job)
+    assert len(taken) == 2
+    assert not set(taken) & set(held_run_locks())
+    for run in taken:  # and another process can take it
+        p = _holder(run)
+        p.kill()
+        p.wait()
