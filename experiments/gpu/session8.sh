@@ -15,6 +15,8 @@
 #                                                  # VARIANTS for the lone step); needs only the machine's own
 #                                                  # jax/flax: no wheels to carry; CONVS="lax matmul" also
 #                                                  # times policy.conv_impl=matmul
+# PAR=N runs the rungs' stages before training N at a time (hydra's joblib launcher: carry the joblib and
+# hydra-joblib-launcher wheels too, `bash ../shared/tools/device-wheels.sh joblib hydra-joblib-launcher`).
 # STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_tex),
 # PRESET (default paper), DTYPE (bfloat16), EXTRA; a CPU dry run:
 #   PRESET=smoke STEPS=20 DTYPE=float32 EXTRA="eval.n_starts=2" PYTHON=.venv/bin/python bash experiments/gpu/session8.sh ladder
@@ -29,7 +31,7 @@ case "$1" in
     # one rung alone is no sweep to hydra, whose folder would then be the job number: name it
     case "${RUNGS:-ub,oracle,hull,hull_tex}" in *,*) SUB="" ;; *) SUB="hydra.sweep.subdir='rung=${RUNGS}'" ;; esac
     setsid nohup bash -c "date -u +%s > $R/ladder.start; ${PYTHON:-python3} -m opgen_jax.cli run -m rung=${RUNGS:-ub,oracle,hull,hull_tex} \
-      $COMMON policy.group=auto hydra.sweep.dir=$S ${SUB:+\"$SUB\"} > $R/ladder.log 2>&1; echo \"exit \$?\" >> $R/ladder.log; \
+      $COMMON policy.group=auto hydra.sweep.dir=$S ${SUB:+\"$SUB\"} ${PAR:+hydra/launcher=joblib hydra.launcher.n_jobs=$PAR} > $R/ladder.log 2>&1; echo \"exit \$?\" >> $R/ladder.log; \
       date -u +%s > ${END:-$R/ladder.end}" > /dev/null 2>&1 &
     echo "started: $S" ;;
   all)
