@@ -36,8 +36,9 @@ def matmul_conv(lhs, rhs, window_strides: Sequence[int], padding, lhs_dilation=N
       rhs: (*window, C, O) kernel.
       window_strides, padding, lhs_dilation, rhs_dilation: as `lax.conv_general_dilated` (padding:
         "SAME", "VALID" or one (low, high) pair per spatial dimension).
-      dimension_numbers: must describe channels-last input/output and a (*window, I, O) kernel
-        (flax's default, e.g. ("NHWC", "HWIO", "NHWC")), or be None for 1-D "NWC"/"WIO".
+      dimension_numbers: must describe channels-last input/output and a (*window, I, O) kernel,
+        as flax passes them (e.g. ("NHWC", "HWIO", "NHWC")); lax's default (None) is channels
+        first and is refused.
       feature_group_count: must be 1.
 
     Returns:
@@ -46,13 +47,13 @@ def matmul_conv(lhs, rhs, window_strides: Sequence[int], padding, lhs_dilation=N
     nd = lhs.ndim - 2
     if feature_group_count != 1:
         raise ValueError(f"matmul_conv supports feature_group_count=1 only, got {feature_group_count}")
-    if dimension_numbers is not None:
-        dn = lax.conv_dimension_numbers(lhs.shape, rhs.shape, dimension_numbers)
-        want = lax.ConvDimensionNumbers(lhs_spec=(0, nd + 1, *range(1, nd + 1)),
-                                        rhs_spec=(nd + 1, nd, *range(nd)),
-                                        out_spec=(0, nd + 1, *range(1, nd + 1)))
-        if dn != want:
-            raise ValueError(f"matmul_conv needs channels-last layouts, got {dimension_numbers}")
+    # None means lax's default (channels first), which this form does not compute
+    dn = lax.conv_dimension_numbers(lhs.shape, rhs.shape, dimension_numbers)
+    want = lax.ConvDimensionNumbers(lhs_spec=(0, nd + 1, *range(1, nd + 1)),
+                                    rhs_spec=(nd + 1, nd, *range(nd)),
+                                    out_spec=(0, nd + 1, *range(1, nd + 1)))
+    if dn != want:
+        raise ValueError(f"matmul_conv needs channels-last layouts, got {dimension_numbers}")
     window = rhs.shape[:nd]
     strides = tuple(window_strides)
     lhs_dil = tuple(lhs_dilation or (1,) * nd)
