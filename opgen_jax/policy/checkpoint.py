@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import jax
+import numpy as np
 
 from opgen_jax.errors import CheckpointError, ConfigError
 from opgen_jax.io import write_json
@@ -49,6 +50,11 @@ def _save(mgr, state: TrainState, meta: dict, what: str = "latest") -> None:
 
     _before_write(what, Path(mgr.directory))
     step = int(state.step)
+    if jax.process_count() == 1:
+        # orbax's cost is per array, and a host array costs it about half a device one: a TrainState
+        # of 645 arrays took 1.6 s per save against 0.8 s once copied (2-core CPU, orbax 0.12). One
+        # process holds every shard, so the copy is whole; several processes save their own shards.
+        state = jax.device_get(state)
     mgr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state),
                                            meta=ocp.args.JsonSave(meta)), force=True)
     mgr.wait_until_finished()
@@ -101,8 +107,12 @@ def restore_checkpoint(ckpt_dir: Path, trainer: Trainer, step: int | None = None
         if mismatch is not None:
             raise CheckpointError(f"checkpoint {ckpt_dir}/{step} does not match the policy config "
                                   f"(written by an incompatible config?): {mismatch}")
+        # one process: read into host arrays (the per-array cost is about half again, as in _save),
+        # then replicate them as the steps expect; several processes read their own shards
+        single = jax.process_count() == 1
+        want = jax.tree.map(lambda x: np.empty(x.shape, x.dtype), target) if single else target
         try:
-            out = mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(target),
+            out = mgr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(want),
                                                            meta=ocp.args.JsonRestore()))
         except Exception as e:  # orbax raises ValueError / KeyError / FileNotFoundError variously
             raise CheckpointError(
@@ -112,6 +122,8 @@ def restore_checkpoint(ckpt_dir: Path, trainer: Trainer, step: int | None = None
     state = out["state"]
     if not isinstance(state, TrainState):
         state = jax.tree.unflatten(jax.tree.structure(target), jax.tree.leaves(state))
+    if single:
+        state = trainer._replicate(state)
     return state, dict(out["meta"])
 
 
