@@ -28,7 +28,7 @@ for m in ${METHODS:-op_gen no_aug}; do
   echo "[paper_mug] $m exit ${PIPESTATUS[0]}"
 done
 python -m opgen_jax.cli table "$RUNS" >> "$RUNS/table.log" 2>&1 || true
-# What comes back from the device is at most 8 files, 2 folders down (../shared/DEVICE.md): the
+# What comes back from the device is at most 8 files, 2 folders down (the GPU service's limit): the
 # per-method summaries flat, everything else small in one archive (datasets, checkpoints stay).
 for m in ${METHODS:-op_gen no_aug}; do
   for f in eval/results.json timings.json; do

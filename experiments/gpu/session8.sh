@@ -16,7 +16,7 @@
 #                                                  # jax/flax: no wheels to carry; CONVS="lax matmul" also
 #                                                  # times policy.conv_impl=matmul
 # PAR=N runs the rungs' stages before training N at a time (hydra's joblib launcher: carry the joblib and
-# hydra-joblib-launcher wheels too, `bash ../shared/tools/device-wheels.sh joblib hydra-joblib-launcher`).
+# hydra-joblib-launcher wheels too where the machine lacks them).
 # STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_tex),
 # PRESET (default paper), DTYPE (bfloat16), EXTRA; a CPU dry run:
 #   PRESET=smoke STEPS=20 DTYPE=float32 EXTRA="eval.n_starts=2" PYTHON=.venv/bin/python bash experiments/gpu/session8.sh ladder
