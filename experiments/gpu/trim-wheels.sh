@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Re-packs the wheel parts under .dev/w1..wN (the GPU machine's missing wheels, a tar split into
-# parts small enough to carry one per call, the last part holding install.sh) into three parts, without the wheels that only MuJoCo's viewer uses (mujoco-studio, glfw, pyopengl: ~11 MB).
+# parts small enough to carry one per call, the last part holding install.sh) into three parts,
+# without the wheels that only MuJoCo's viewer uses (mujoco-studio, glfw, pyopengl: ~11 MB).
 # The project's MuJoCo use (models, mj_step, mujoco.rollout, mjx) imports none of them: checked by
 # running tests/evaluate/test_physics*.py and tests/world with those three imports blocked (102
 # passed). Three parts of at most 56 MiB leave room for the working tree in a 64 MiB carry, so the
