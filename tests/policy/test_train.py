@@ -142,3 +142,27 @@ def test_dataset_shape_mismatch_with_config(tmp_path):
     cfg = PolicyConfig(**{**TINY, "image_size": 64, "crop_size": 58}, num_steps=2)
     with pytest.raises(DatasetError, match=r"data/img has shape \(32, 32, 32, 3\), expected \(K, 64, 64, 3\)"):
         train_policy(tmp_path / "d.zarr", tmp_path / "p", cfg, jax.random.PRNGKey(0), progress=False)
+
+
+def test_restored_state_is_the_saved_one_on_the_steps_sharding(trained):
+    """Checkpoints go through host arrays (policy/checkpoint.py); what comes back must be device
+    arrays on exactly the sharding the jitted steps return, or the next step would compile again."""
+    from opgen_jax.policy.checkpoint import restore_checkpoint
+    from opgen_jax.policy.trainer import get_trainer
+
+    root, cfg, _ = trained
+    trainer = get_trainer(cfg, jax.local_devices()[:1])
+    state, meta = restore_checkpoint(root / "policy" / "checkpoints" / "latest", trainer)
+    assert int(state.step) == 12 and isinstance(meta, dict)
+    want = trainer.abstract_state()
+    for got, w in zip(jax.tree.leaves(state), jax.tree.leaves(want), strict=True):
+        assert isinstance(got, jax.Array) and got.sharding == trainer.replicated
+        assert got.shape == w.shape and got.dtype == w.dtype
+    # the oracle: orbax's own restore into device arrays, without the host path
+    import orbax.checkpoint as ocp
+
+    latest = (root / "policy" / "checkpoints" / "latest").absolute()
+    with ocp.CheckpointManager(latest, item_handlers={"state": ocp.StandardCheckpointHandler()}) as mgr:
+        ref = mgr.restore(12, args=ocp.args.Composite(state=ocp.args.StandardRestore(want)))["state"]
+    for x, y in zip(jax.tree.leaves(state), jax.tree.leaves(ref), strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
