@@ -52,8 +52,8 @@ def _save(mgr, state: TrainState, meta: dict, what: str = "latest") -> None:
     step = int(state.step)
     if jax.process_count() == 1:
         # orbax's cost is per array, and a host array costs it about half a device one: a TrainState
-        # of 645 arrays took 1.6 s per save against 0.8 s once copied (2-core CPU, orbax 0.12). One
-        # process holds every shard, so the copy is whole; several processes save their own shards.
+        # of 645 arrays took 1.6 s per save against 0.8 s once copied (2-core CPU, orbax 0.12). Over
+        # several processes an array is not fully addressable and device_get cannot fetch it.
         state = jax.device_get(state)
     mgr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state),
                                            meta=ocp.args.JsonSave(meta)), force=True)
@@ -107,8 +107,8 @@ def restore_checkpoint(ckpt_dir: Path, trainer: Trainer, step: int | None = None
         if mismatch is not None:
             raise CheckpointError(f"checkpoint {ckpt_dir}/{step} does not match the policy config "
                                   f"(written by an incompatible config?): {mismatch}")
-        # one process: read into host arrays (the per-array cost is about half again, as in _save),
-        # then replicate them as the steps expect; several processes read their own shards
+        # one process: read into host arrays (about half the per-array cost, as in _save), then
+        # replicate them onto the sharding the steps expect; several processes restore as before
         single = jax.process_count() == 1
         want = jax.tree.map(lambda x: np.empty(x.shape, x.dtype), target) if single else target
         try:

@@ -6,10 +6,13 @@ import logging
 
 import jax
 import numpy as np
+import orbax.checkpoint as ocp
 import pytest
 
 from opgen_jax.errors import CheckpointError, DatasetError
 from opgen_jax.policy import Policy, PolicyConfig, train_policy
+from opgen_jax.policy.checkpoint import restore_checkpoint
+from opgen_jax.policy.trainer import get_trainer
 from tests.policy.synthetic import ACTIONS, make_images, write_synthetic
 
 TINY = dict(image_size=32, crop_size=28, resnet_width=8, down_dims=(32, 64),
@@ -147,9 +150,6 @@ def test_dataset_shape_mismatch_with_config(tmp_path):
 def test_restored_state_is_the_saved_one_on_the_steps_sharding(trained):
     """Checkpoints go through host arrays (policy/checkpoint.py); what comes back must be device
     arrays on exactly the sharding the jitted steps return, or the next step would compile again."""
-    from opgen_jax.policy.checkpoint import restore_checkpoint
-    from opgen_jax.policy.trainer import get_trainer
-
     root, cfg, _ = trained
     trainer = get_trainer(cfg, jax.local_devices()[:1])
     state, meta = restore_checkpoint(root / "policy" / "checkpoints" / "latest", trainer)
@@ -159,8 +159,6 @@ def test_restored_state_is_the_saved_one_on_the_steps_sharding(trained):
         assert isinstance(got, jax.Array) and got.sharding == trainer.replicated
         assert got.shape == w.shape and got.dtype == w.dtype
     # the oracle: orbax's own restore into device arrays, without the host path
-    import orbax.checkpoint as ocp
-
     latest = (root / "policy" / "checkpoints" / "latest").absolute()
     with ocp.CheckpointManager(latest, item_handlers={"state": ocp.StandardCheckpointHandler()}) as mgr:
         ref = mgr.restore(12, args=ocp.args.Composite(state=ocp.args.StandardRestore(want)))["state"]
