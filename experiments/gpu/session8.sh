@@ -10,7 +10,8 @@
 #   bash experiments/gpu/session8.sh train [rungs] # eval.simulator=train: each policy in its own dataset's renderer
 #   bash experiments/gpu/session8.sh collect       # small files into $OUT
 #   bash experiments/gpu/session8.sh all [rungs]   # background: ladder, then the train and nerf evaluations of
-#                                                  # [rungs] (default: every rung run), then the probe; poll, collect
+#                                                  # [rungs] (default: every rung run), then the probe; poll, collect.
+#                                                  # EVALS picks and orders the after-steps (default "train nerf probe")
 #   bash experiments/gpu/session8.sh bench         # issue 17's missing rows: M = 1, 2, 4 per dtype (SIZES, DTYPES;
 #                                                  # VARIANTS for the lone step); needs only the machine's own
 #                                                  # jax/flax: no wheels to carry; CONVS="lax matmul" also
@@ -41,9 +42,9 @@ case "$1" in
     rm -f "$R/sweep.end"
     setsid nohup bash -c "END=$R/sweep.end RUNGS='${RUNGS:-ub,oracle,hull,hull_tex}' bash $0 ladder; \
       while [ ! -f $R/sweep.end ]; do sleep 5; done; \
-      { echo '== train'; bash $0 train '$EVAL_RUNGS'; echo '== nerf'; bash $0 nerf '$EVAL_RUNGS'; \
-      echo '== probe'; bash $0 probe; } >> $R/ladder.log 2>&1; date -u +%s > $R/ladder.end" > /dev/null 2>&1 &
-    echo "started: $S (then train, nerf: $EVAL_RUNGS; probe)" ;;
+      for e in ${EVALS:-train nerf probe}; do echo \"== \$e\"; bash $0 \$e '$EVAL_RUNGS'; done >> $R/ladder.log 2>&1; \
+      date -u +%s > $R/ladder.end" > /dev/null 2>&1 &
+    echo "started: $S (then ${EVALS:-train nerf probe} of: $EVAL_RUNGS)" ;;
   poll)
     for _ in $(seq 1 $(( ${2:-240} / 5 ))); do [ -f "$R/ladder.end" ] && break; sleep 5; done
     tail -c 3000 "$R/ladder.log" | tr '\r' '\n' | grep -v -E '^\s*$|Warning|Delay kernel' | tail -6 ;;
