@@ -459,6 +459,7 @@ class Pipeline:
 
     def _evaluate(self) -> None:
         from opgen_jax.evaluate import evaluate_policy
+        from opgen_jax.evaluate.physics import mujoco_log_file
 
         demo = self.demo()
         sim = self.simulator(demo)
@@ -472,10 +473,12 @@ class Pipeline:
         # every step's pose is kept (no effect on the rollouts) for the recorded rollouts below
         ecfg = dataclasses.replace(self.cfg.eval, record_trajectory=True)
         rollouts: dict = {}
-        res = evaluate_policy(policy_fn, self.task, ecfg, _key(self.cfg, "eval"), simulator=sim,
-                              T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics, rollouts=rollouts)
-        # what the report's videos show, so that it needs no simulator of its own
         results_path, rollouts_path = eval_paths(self.cfg.eval.simulator)
+        # MuJoCo's warnings, if any, in the evaluation's folder rather than the working directory
+        with mujoco_log_file(self.run.path(str(Path(results_path).parent), "mujoco_log.txt")):
+            res = evaluate_policy(policy_fn, self.task, ecfg, _key(self.cfg, "eval"), simulator=sim,
+                                  T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics, rollouts=rollouts)
+        # what the report's videos show, so that it needs no simulator of its own
         record_rollouts(self.run.path(rollouts_path), rollouts, sim, self.task.bottleneck)
         gen = generator_name(self.cfg)
         # generator options that change what the policy sees: opgen table gives them their own column

@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 from opgen_jax.bench.physics_bench import bench_physics
 from opgen_jax.errors import ConfigError
 from opgen_jax.evaluate.config import PhysicsConfig
-from opgen_jax.evaluate.physics import PhysicsScene, check_skill, skill_targets
+from opgen_jax.evaluate.physics import PhysicsScene, check_skill, mujoco_log_file, skill_targets
 from opgen_jax.world.tasks import get_task
 
 # The rollout runs the very mj_step sequence of the serial loop (same initial states, zero warm
@@ -80,6 +80,26 @@ def test_rollout_redoes_a_pose_that_hits_a_mujoco_warning(tmp_path, monkeypatch)
     ok, vals = scene.check_batch(task.bottleneck[None], threads=1)
     assert len(calls) == 1
     assert vals[0] == ref.value and ok[0] == ref.success
+
+
+def test_mujoco_warnings_go_to_the_named_log_file(tmp_path, monkeypatch):
+    # the same too-small arena as above, through mujoco.rollout's threads: the warning lands in the
+    # file asked for, none in the working directory, and the default comes back afterwards
+    monkeypatch.chdir(tmp_path)
+    task = get_task("mug")
+    scene = PhysicsScene(task, PhysicsConfig(hold_s=0.25, settle_s=0.5))
+    scene.xml = scene.xml.replace("<compiler", '<size memory="100K"/>\n  <compiler')
+    scene.model = mujoco.MjModel.from_xml_string(scene.xml)
+    scene.data = mujoco.MjData(scene.model)
+    before = mujoco.MjLogConfig.get().logfile
+    log = tmp_path / "eval" / "mujoco_log.txt"
+    log.parent.mkdir()
+    with mujoco_log_file(log) as p:
+        assert p == log and mujoco.MjLogConfig.get().logfile == str(log)
+        scene.check_batch(task.bottleneck[None], threads=2)
+    assert "Insufficient arena memory" in log.read_text()
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert mujoco.MjLogConfig.get().logfile == before
 
 
 def test_schedule_phases_and_mocap_targets():

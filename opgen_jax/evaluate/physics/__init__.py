@@ -22,6 +22,7 @@ from opgen_jax.evaluate.physics.scene import (
     ROLLOUT_CHUNK_BYTES,
     PhysicsScene,
     check_skill,
+    mujoco_log_file,
 )
 
 __all__ = [
@@ -31,5 +32,6 @@ __all__ = [
     "PhysicsScene",
     "ReplaySchedule",
     "check_skill",
+    "mujoco_log_file",
     "skill_targets",
 ]

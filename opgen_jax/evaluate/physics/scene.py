@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import time
+from collections.abc import Iterator
+from pathlib import Path
 
 import mujoco
 import mujoco.rollout
@@ -18,7 +21,7 @@ from opgen_jax.evaluate.physics.replay import PhysicsOutcome, ReplaySchedule, sk
 from opgen_jax.geometry.host import matrix_to_pose, pose_to_matrix
 from opgen_jax.world.task import Task
 
-__all__ = ["CHECK_IMPLS", "ROLLOUT_CHUNK_BYTES", "PhysicsScene", "check_skill"]
+__all__ = ["CHECK_IMPLS", "ROLLOUT_CHUNK_BYTES", "PhysicsScene", "check_skill", "mujoco_log_file"]
 
 CHECK_IMPLS = ("rollout", "serial")
 
@@ -27,6 +30,25 @@ CHECK_IMPLS = ("rollout", "serial")
 ROLLOUT_CHUNK_BYTES = 32 << 20
 _CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS | mujoco.mjtState.mjSTATE_MOCAP_QUAT)
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+
+
+@contextlib.contextmanager
+def mujoco_log_file(path: str | os.PathLike) -> Iterator[Path]:
+    """MuJoCo's warnings (e.g. "Insufficient arena memory") go to the file `path` while inside,
+    instead of its default MUJOCO_LOG.TXT in the working directory; the setting before is put back
+    on leaving. MuJoCo's log configuration is one global (`mujoco.MjLogConfig`), so this holds for
+    every thread, `mujoco.rollout`'s too. Console logging is left as it is."""
+    path = Path(path)
+    before = mujoco.MjLogConfig.get()
+    previous = before.logfile
+    before.logfile = str(path)
+    before.set()
+    try:
+        yield path
+    finally:
+        now = mujoco.MjLogConfig.get()
+        now.logfile = previous
+        now.set()
 
 
 class PhysicsScene:
