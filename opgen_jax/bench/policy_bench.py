@@ -4,7 +4,7 @@ training (M models in one vmapped step: aggregate model-steps/s and device memor
 Usage: python -m opgen_jax.bench.policy_bench [--small] [--steps N] [--batch-sizes 64 256]
        python -m opgen_jax.bench.policy_bench --group [--small] [--group-sizes 1 2 4 8]
            [--dtypes bfloat16 float32] [--formulations vmap loop] [--out policy_group.json]
-       python -m opgen_jax.bench.policy_bench --variants [base flat_opt spc500] [--dtypes bfloat16]
+       python -m opgen_jax.bench.policy_bench --variants [base flat_opt spc500 matmul mu_bf16 no_ema] [--dtypes bfloat16]
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np
 
 from opgen_jax.policy import Policy, PolicyConfig
 from opgen_jax.policy.group import GroupTrainer, stack_data
-from opgen_jax.policy.trainer import Trainer
+from opgen_jax.policy.trainer import Trainer, make_optimizer
 
 SMALL = dict(resnet_width=8, down_dims=(32, 64), diffusion_step_embed_dim=32)
 
@@ -166,7 +166,7 @@ def bench_group(group_sizes=(1, 2, 4, 8), dtypes=("bfloat16", "float32"), batch_
     return out
 
 
-VARIANTS = ("base", "flat_opt", "spc500", "matmul")
+VARIANTS = ("base", "flat_opt", "spc500", "matmul", "mu_bf16", "no_ema")
 
 
 def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: int = 64, steps: int = 100,
@@ -180,7 +180,11 @@ def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: 
       optimiser-state layout, so a trainer change would need a config switch);
     - "spc500": 5x longer scans (steps_per_call=500): what per-call dispatch and the host sync
       still cost;
-    - "matmul": the convolutions as patches times a matrix (`policy.conv_impl=matmul`).
+    - "matmul": the convolutions as patches times a matrix (`policy.conv_impl=matmul`);
+    - "mu_bf16": AdamW's first moment kept in bfloat16 (`optax.adamw(mu_dtype=...)`): 4 of the
+      update's ~28 bytes per parameter less (probes how much the optimiser's traffic costs);
+    - "no_ema": `policy.use_ema=false`, the EMA's read-modify-write of every parameter gone (an
+      upper bound on what updating it less often could save; not the paper's training).
 
     Returns:
       {"device", "dtype", "batch_size", "variants": {name: steps_per_s}}.
@@ -197,10 +201,13 @@ def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: 
     for v in variants:
         n = 5 * steps if v == "spc500" else steps
         c = dataclasses.replace(cfg, batch_size=batch_size, steps_per_call=n, compute_dtype=dtype,
-                                conv_impl="matmul" if v == "matmul" else cfg.conv_impl)
+                                conv_impl="matmul" if v == "matmul" else cfg.conv_impl,
+                                use_ema=cfg.use_ema and v != "no_ema")
         tr = Trainer(c, [device])
         if v == "flat_opt":
             tr.tx = optax.flatten(tr.tx)  # before init_state: the state carries its optimiser
+        elif v == "mu_bf16":
+            tr.tx = make_optimizer(c, mu_dtype=jax.numpy.bfloat16)
         state = tr.init_state(jax.random.PRNGKey(0))
         data = tr.device_data(img, act, np.arange(num_points), np.ones(num_points), np.arange(0))
         t, state, _ = _time_runs(tr.run, state, data, n, repeats)

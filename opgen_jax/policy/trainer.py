@@ -74,12 +74,13 @@ class DeviceData:
     val_mask: jax.Array
 
 
-def make_optimizer(cfg: PolicyConfig) -> optax.GradientTransformation:
-    """AdamW with linear warm-up and cosine decay to 0 over `num_steps` (diffusers' cosine schedule)."""
+def make_optimizer(cfg: PolicyConfig, mu_dtype=None) -> optax.GradientTransformation:
+    """AdamW with linear warm-up and cosine decay to 0 over `num_steps` (diffusers' cosine schedule);
+    `mu_dtype` (None: the parameters' dtype) is optax's dtype of the first moment (a benchmark probe)."""
     warmup = min(cfg.warmup_steps, max(cfg.num_steps - 1, 0))
     sched = optax.warmup_cosine_decay_schedule(0.0, cfg.lr, warmup, max(cfg.num_steps, warmup + 1), 0.0)
     return optax.adamw(sched, b1=cfg.adam_b1, b2=cfg.adam_b2, eps=cfg.adam_eps,
-                       weight_decay=cfg.weight_decay)
+                       weight_decay=cfg.weight_decay, mu_dtype=mu_dtype)
 
 
 def _raw_key(key) -> jax.Array:

@@ -29,3 +29,25 @@ def test_peaks_after_a_larger_one_are_bounds(tmp_path):
     md = group_markdown(rows)
     assert "| bfloat16 | vmap | 1 | 175 | 1.75 | ≤ 31.0 | a |" in md and md.count("\n") == len(rows) + 1
     assert peak_cells([{"memory": {}}]) == ["–"]
+
+
+def test_the_step_variants_probe_what_they_say():
+    # the lone step's probes on a tiny network: each runs, and each changes only what it names
+    import jax
+    import jax.numpy as jnp
+
+    from opgen_jax.bench.policy_bench import SMALL, bench_step_variants
+    from opgen_jax.policy import PolicyConfig
+    from opgen_jax.policy.trainer import make_optimizer
+
+    cfg = PolicyConfig(**SMALL)
+    res = bench_step_variants(("mu_bf16", "no_ema"), "float32", batch_size=4, steps=2, cfg=cfg,
+                              repeats=1, num_points=16)
+    assert set(res["variants"]) == {"mu_bf16", "no_ema"}
+    assert all(r > 0 for r in res["variants"].values())
+    params = {"w": jnp.ones((3, 2), jnp.float32)}
+    mu = [leaf for leaf in jax.tree.leaves(make_optimizer(cfg, mu_dtype=jnp.bfloat16).init(params))
+          if getattr(leaf, "shape", ()) == (3, 2)]
+    assert sorted(str(leaf.dtype) for leaf in mu) == ["bfloat16", "float32"]  # mu in bf16, nu as the params
+    mu0 = [leaf for leaf in jax.tree.leaves(make_optimizer(cfg).init(params)) if getattr(leaf, "shape", ()) == (3, 2)]
+    assert [str(leaf.dtype) for leaf in mu0] == ["float32", "float32"]
