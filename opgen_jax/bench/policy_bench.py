@@ -181,8 +181,8 @@ def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: 
     - "spc500": 5x longer scans (steps_per_call=500): what per-call dispatch and the host sync
       still cost;
     - "matmul": the convolutions as patches times a matrix (`policy.conv_impl=matmul`);
-    - "mu_bf16": AdamW's first moment kept in bfloat16 (`optax.adamw(mu_dtype=...)`): 4 of the
-      update's ~28 bytes per parameter less (probes how much the optimiser's traffic costs);
+    - "mu_bf16": AdamW's first moment kept in bfloat16 (`optax.adamw(mu_dtype=...)`): 4 of AdamW's
+      ~28 bytes per parameter less (probes how much the optimiser's traffic costs);
     - "no_ema": `policy.use_ema=false`, the EMA's read-modify-write of every parameter gone (an
       upper bound on what updating it less often could save; not the paper's training).
 
