@@ -475,7 +475,7 @@ class Pipeline:
         rollouts: dict = {}
         results_path, rollouts_path = eval_paths(self.cfg.eval.simulator)
         # MuJoCo's warnings, if any, in the evaluation's folder rather than the working directory
-        with mujoco_log_file(self.run.path(str(Path(results_path).parent), "mujoco_log.txt")):
+        with mujoco_log_file(self.run.path(eval_folder(self.cfg.eval.simulator), "mujoco_log.txt")):
             res = evaluate_policy(policy_fn, self.task, ecfg, _key(self.cfg, "eval"), simulator=sim,
                                   T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics, rollouts=rollouts)
         # what the report's videos show, so that it needs no simulator of its own

@@ -32,7 +32,7 @@ def test_peaks_after_a_larger_one_are_bounds(tmp_path):
 
 
 def test_the_step_variants_probe_what_they_say():
-    # the lone step's probes on a tiny network: each runs, and each changes only what it names
+    # the lone step's probes run on a tiny network, and mu_bf16's optimiser keeps its first moment in bf16
     import jax
     import jax.numpy as jnp
 
