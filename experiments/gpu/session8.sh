@@ -11,7 +11,8 @@
 #   bash experiments/gpu/session8.sh collect       # small files into $OUT
 #   bash experiments/gpu/session8.sh all [rungs]   # background: ladder, then the train and nerf evaluations of
 #                                                  # [rungs] (default: every rung run), then the probe; poll, collect.
-#                                                  # EVALS picks and orders the after-steps (default "train nerf probe")
+#                                                  # EVALS picks and orders the after-steps (default "train nerf probe";
+#                                                  # "bench" there times the bench after the runs, into bench.tgz)
 #   bash experiments/gpu/session8.sh bench         # issue 17's missing rows: M = 1, 2, 4 per dtype (SIZES, DTYPES;
 #                                                  # VARIANTS for the lone step); needs only the machine's own
 #                                                  # jax/flax: no wheels to carry; CONVS="lax matmul" also
@@ -40,7 +41,7 @@ case "$1" in
     rm -f "$R/ladder.end"
     EVAL_RUNGS="${2:-$(echo "${RUNGS:-ub,oracle,hull,hull_tex}" | tr ',' ' ')}"
     rm -f "$R/sweep.end"
-    setsid nohup bash -c "END=$R/sweep.end RUNGS='${RUNGS:-ub,oracle,hull,hull_tex}' bash $0 ladder; \
+    setsid nohup bash -c "export BENCH_DIR=$R/bench; END=$R/sweep.end RUNGS='${RUNGS:-ub,oracle,hull,hull_tex}' bash $0 ladder; \
       while [ ! -f $R/sweep.end ]; do sleep 5; done; \
       for e in ${EVALS:-train nerf probe}; do echo \"== \$e\"; bash $0 \$e '$EVAL_RUNGS'; done >> $R/ladder.log 2>&1; \
       date -u +%s > $R/ladder.end" > /dev/null 2>&1 &
@@ -75,21 +76,24 @@ case "$1" in
     # maximum, so each row's peak is then its own. Session 10 measured M = 1 and 8 (H200); the default
     # fills in M = 2 and 4. VARIANTS="base flat_opt spc500" also times the lone step's candidates.
     # A CPU dry run: BENCH_ARGS="--small --steps 5" JAX_PLATFORMS=cpu PYTHON=.venv/bin/python OUT=/tmp/o
-    mkdir -p "$OUT/bench"; nvidia-smi -L > "$OUT/bench/card.txt" 2>&1 || true; date -u > "$OUT/bench/date.txt"
+    # BENCH_DIR (default $OUT/bench): `all` sets it to $R/bench, which outlives the call, and `collect` packs it
+    B="${BENCH_DIR:-$OUT/bench}"
+    mkdir -p "$B"; nvidia-smi -L > "$B/card.txt" 2>&1 || true; date -u > "$B/date.txt"
     # CONVS="lax matmul": the convolutions' two forms (policy.conv_impl), one process each
     for cv in ${CONVS:-lax}; do for dt in ${DTYPES:-float32 bfloat16}; do
       f="group_$dt"; [ "$cv" = lax ] || f="group_${dt}_$cv"
       timeout ${T1:-150} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --group --group-sizes ${SIZES:-1 2 4} --dtypes "$dt" ${BENCH_ARGS:-} \
-        --conv-impl "$cv" --repeats 2 --out "$OUT/bench/$f.json" 2>&1 | grep -v -E "Warn|absl|Delay kernel" | tee "$OUT/bench/$f.log" | tail -6
+        --conv-impl "$cv" --repeats 2 --out "$B/$f.json" 2>&1 | grep -v -E "Warn|absl|Delay kernel" | tee "$B/$f.log" | tail -6
     done; done
     if [ -n "${VARIANTS:-}" ]; then
       timeout ${T2:-180} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --variants $VARIANTS --repeats 2 ${BENCH_ARGS:-} \
-        --out "$OUT/bench/variants.json" 2>&1 | grep -v -E "Warn|Delay kernel" | tee "$OUT/bench/variants.log" | tail -12
+        --out "$B/variants.json" 2>&1 | grep -v -E "Warn|Delay kernel" | tee "$B/variants.log" | tail -12
     fi ;;
   collect)
     (cd /tmp/runs && find "$(basename "$S")" -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' \
       -o -name '*.txt' -o -name 'appearance_gap.png' -o -name 'depth_signal.png' -o -name 'stops*.png' \) -size -2M -not -path '*checkpoints*' \
       -not -path '*/.stages/*' | tar czf "$OUT/ladder.tgz" -T -)
+    [ -d "$R/bench" ] && tar czf "$OUT/bench.tgz" -C "$R" bench
     tr '\r' '\n' < "$R/ladder.log" | grep -v -E "it/s\]|step/s\]|^\s*$|Warning|Delay kernel" | tail -60 > "$OUT/ladder.log"
     ls -la "$OUT" ;;
 esac
