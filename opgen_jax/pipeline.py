@@ -482,7 +482,8 @@ class Pipeline:
         record_rollouts(self.run.path(rollouts_path), rollouts, sim, self.task.bottleneck)
         gen = generator_name(self.cfg)
         # generator options that change what the policy sees: opgen table gives them their own column
-        options = ["view_texture"] if gen == "hull" and self.cfg.generator.hull.view_texture else []
+        hc = self.cfg.generator.hull
+        options = [o for o in ("view_texture", "view_silhouette") if gen == "hull" and getattr(hc, o)]
         out = {"task": self.cfg.task.name, "method": self.cfg.method, "generator": gen,
                **({"generator_options": options} if options else {}),
                "variant": self.cfg.atg.variant, "seed": self.cfg.seed, **res,

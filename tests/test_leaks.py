@@ -149,6 +149,9 @@ METHODS = {
     "op_pcd": (["method=op_pcd"], ("views", "render")),
     "spartn": (["method=spartn"], ("views",)),
     "no_aug": (["method=no_aug"], ("dataset",)),
+    # the ladder's hull_tex: the views re-coloured and re-outlined from the input frames and masks, and
+    # the dataset rendered by that generator itself
+    "hull_tex": (["rung=hull_tex"], ("views", "render")),
 }
 
 

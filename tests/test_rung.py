@@ -21,6 +21,7 @@ def test_each_rung_composes_its_method(rung, method, generator, jitter, texture)
     assert generator_name(cfg) == generator
     assert cfg.policy.colour_jitter == jitter
     assert cfg.generator.hull.view_texture is texture
+    assert cfg.generator.hull.view_silhouette is texture  # hull_tex's outline from the input masks
     # hull_tex renders its dataset with the generator; the smoke preset's mesh renderer elsewhere
     assert (cfg.augment.renderer == "generator") is texture
     # ... and meshes the hull sharper; every other rung keeps the defaults

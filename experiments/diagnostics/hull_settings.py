@@ -7,12 +7,14 @@ Per task and setting: the near-bottleneck area ratio and IoU of the hull's own v
 true object (the probes within 3 cm of the bottleneck: `generation.stage.silhouette_metrics`), the
 IoU over the far ring scan, and the mean IoU of the hull's silhouettes with its own five input masks
 (a visual hull would reproduce those exactly; erosion, the symmetry step and smoothing lose some).
+The silhouettes are the generator's: with `view_silhouette=true` the outline moved to the input masks.
 The true object is read here only to measure the generator.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -54,10 +56,14 @@ def main(argv=None) -> int:
         in_masks = np.asarray(inputs.masks) > 0
         for spec in args.settings:
             over = [] if spec == "default" else [f"generator.hull.{kv}" for kv in spec.split(",")]
-            model = H.hull_model(inputs, _with_overrides(cfg, over).generator.hull, device="cpu")
+            gcfg = _with_overrides(cfg, over).generator
+            model = H.hull_model(inputs, gcfg.hull, device="cpu")
+            # the outline as the generator returns it (view_silhouette moves it; the texture does not)
+            outline_cfg = dataclasses.replace(gcfg, hull=dataclasses.replace(gcfg.hull, view_texture=False))
 
-            def masks(cams, model=model):
-                return np.asarray(H.render_hull(model, cams, device="cpu").masks)
+            def masks(cams, model=model, outline_cfg=outline_cfg, inputs=inputs):
+                v = H.render_hull(model, cams, background=outline_cfg.background, device="cpu")
+                return np.asarray(H.view_dependent(v, model, inputs, outline_cfg, device="cpu").masks)
 
             m = silhouette_metrics(masks, lambda cams, gt=gt: np.asarray(gt(cams).masks), demo, scan, centre)
             own = masks(inputs.cameras) > 0

@@ -1,7 +1,8 @@
 """How much of `hull_tex`'s appearance gap is the hull's geometry? The same view texture (the input
 frames' pixels, weighted by viewing angle) carried through the hull and through the true object.
 
-    python experiments/diagnostics/texture_geometry.py runs/mug-hull_tex [--json out.json]
+    python experiments/diagnostics/texture_geometry.py runs/mug-hull_tex [--json out.json] [--md out.md]
+    python experiments/diagnostics/texture_geometry.py --from-json out.json [--md out.md]   # the table only
 
 At the dataset's own poses near the bottleneck (`opgen_jax.report.depth_signal`), against the GT
 renderer, it measures the near gap and its parts (silhouette / outline / interior) for three
@@ -9,6 +10,9 @@ renderers of the training views:
 
 - `hull`: the rung as it is: the hull's silhouette and its depth (both for the views and for the
   inputs' visibility test);
+- `hull + view silhouette (s deg)`: the method's own option `generator.hull.view_silhouette`: the
+  `hull` rung's outline moved to where the input masks put it, weighted by viewing angle with width
+  s (`--silhouette-sigmas`; default the run's `view_silhouette_sigma_deg`). Reads no truth;
 - `true silhouette`: the `hull` images cut to, and filled out to, the true object's mask;
 - `true depth`: the texture carried through the true object's depth and masks, at the views and at
   the inputs; where no input sees a point, the hull's own colour of the nearest hull pixel.
@@ -27,11 +31,11 @@ from pathlib import Path
 import numpy as np
 
 
-def renderers(run: Path):
+def renderers(run: Path, silhouette_sigmas=()):
     from opgen_jax.demo import segment_object
     from opgen_jax.generation.hull import hull_model, render_hull
     from opgen_jax.generation.stage import generation_inputs
-    from opgen_jax.generation.view_texture import fill_off_mask, view_textured
+    from opgen_jax.generation.view_texture import fill_off_mask, view_silhouetted, view_textured
     from opgen_jax.pipeline import Pipeline
     from opgen_jax.rundir import RunDir, load_config
     from opgen_jax.world.render import build_scene, render
@@ -51,6 +55,15 @@ def renderers(run: Path):
     def hull_tex(cams):
         v = render_hull(model, cams, background=cfg.generator.background, device="cpu")
         return v, view_textured(v, inputs, hull_at_inputs, **kw)
+
+    def r_hull_silhouette(sigma):  # the method's own option: the outline from the input masks (no truth)
+        def fn(cams):
+            v = render_hull(model, cams, background=cfg.generator.background, device="cpu")
+            v = view_silhouetted(v, inputs, background=cfg.generator.background, sigma_deg=sigma,
+                                 max_deg=hc.view_max_deg, band_px=hc.view_silhouette_band_px)
+            return segment_object(view_textured(v, inputs, hull_at_inputs, accept_uncovered=True, **kw),
+                                  np.asarray(v.masks))
+        return fn
 
     def true_mask(cams):
         return np.asarray(render(true_scene, cams, shadows=False).to_views(cams).masks, bool)
@@ -75,22 +88,50 @@ def renderers(run: Path):
         v = dataclasses.replace(tv, images=own)
         return segment_object(view_textured(v, inputs, true_at_inputs, **kw), m)
 
-    return pipe, demo, {"hull": r_hull, "true silhouette": r_true_silhouette, "true depth": r_true_depth}
+    sil = {f"hull + view silhouette ({s:g} deg)": r_hull_silhouette(s)
+           for s in (silhouette_sigmas or [hc.view_silhouette_sigma_deg])}
+    return pipe, demo, {"hull": r_hull, **sil, "true silhouette": r_true_silhouette, "true depth": r_true_depth}
+
+
+def table(out: dict) -> str:
+    """The markdown table of `out` (the `--json` file's content): one row per renderer, the near gap
+    and its parts, then the gap at each distance of the signal's rows beside the true signal there."""
+    first = next(iter(out.values()))
+    ds = [r["d_cm"] for r in first["rows"]]
+    head = ["training views rendered by", "near gap (/255)", "silhouette", "outline", "interior",
+            "silhouette px", *[f"gap at {d:g} cm" for d in ds]]
+    lines = ["| " + " | ".join(head) + " |", "| :--- |" + " ---: |" * (len(head) - 1)]
+    for name, res in out.items():
+        g = res["gap_parts"]
+        cells = [name, f"{res['gap_near']:.2f}", f"{g['silhouette']:.2f}", f"{g['outline']:.2f}", f"{g['interior']:.2f}",
+                 f"{g['silhouette_px']:.0f}", *[f"{r['gap']:.2f}" for r in res["rows"]]]
+        lines.append("| " + " | ".join(cells) + " |")
+    sig = ["true view's signal", "", "", "", "", "", *[f"{r['signal']:.2f}" for r in first["rows"]]]
+    lines.append("| " + " | ".join(sig) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("run_dir")
+    p.add_argument("run_dir", nargs="?")
     p.add_argument("--json", default=None)
     p.add_argument("--max-episodes", type=int, default=256)
+    p.add_argument("--silhouette-sigmas", type=float, nargs="*", default=(),
+                   help="angular widths (deg) of generator.hull.view_silhouette to try (default: the run's)")
+    p.add_argument("--md", default=None, help="also write the markdown table here")
+    p.add_argument("--from-json", default=None, help="only rebuild the table from this --json file")
     a = p.parse_args()
+    if a.from_json:
+        text = table(json.loads(Path(a.from_json).read_text()))
+        Path(a.md).write_text(text) if a.md else print(text, end="")
+        return
     from opgen_jax.augment.dataset import load_dataset
     from opgen_jax.geometry import Cameras
     from opgen_jax.renderers import gt_segmented_renderer
     from opgen_jax.report.depth_signal import _Rendered, signal_rows
 
     run = Path(a.run_dir)
-    pipe, demo, fns = renderers(run)
+    pipe, demo, fns = renderers(run, a.silhouette_sigmas)
     ds = load_dataset(run / "dataset" / "dataset.zarr")
     gt = gt_segmented_renderer(pipe.task.mesh, "cpu")
     d = np.linalg.norm(np.asarray(ds.eef_pose, np.float64)[:, 4:7] - np.asarray(demo.bottleneck_pose)[None, 4:7], axis=1)
@@ -101,11 +142,13 @@ def main() -> None:
                           max_episodes=a.max_episodes)
         out[name] = res
         g = res["gap_parts"]
-        print(f"{name:>16}: near gap {res['gap_near']:.2f}/255 = silhouette {g['silhouette']:.2f} "
+        print(f"{name:>30}: near gap {res['gap_near']:.2f}/255 = silhouette {g['silhouette']:.2f} "
               f"({g['silhouette_px']:.0f} px) + outline {g['outline']:.2f} + interior {g['interior']:.2f}; "
               f"signal at 1.2 cm {res['rows'][0]['signal']:.2f}", flush=True)
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=1))
+    if a.md:
+        Path(a.md).write_text(table(out))
 
 
 if __name__ == "__main__":

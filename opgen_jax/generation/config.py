@@ -125,6 +125,12 @@ class HullConfig:
       view_erode_px: the input masks are eroded by this many pixels before their colours are
         projected (0: a 64 px mug's rim, one or two pixels wide, is kept; raise it for masks that
         bleed into the table).
+      view_silhouette: move each rendered view's outline to where the input masks put it, weighted
+        by viewing angle as the texture is (`opgen_jax.generation.view_texture.view_silhouetted`):
+        at an input's pose the silhouette is that input's mask, not the smoothed hull's.
+      view_silhouette_band_px: only pixels this close to the hull's outline can change.
+      view_silhouette_sigma_deg: angular width of an input's weight for the outline (narrower than
+        the texture's: one input's mask cone is fat away from its own pose).
     """
 
     resolution: int = 64
@@ -150,6 +156,9 @@ class HullConfig:
     view_sigma_deg: float = 10.0
     view_max_deg: float = 45.0
     view_erode_px: int = 0
+    view_silhouette: bool = False
+    view_silhouette_band_px: int = 2
+    view_silhouette_sigma_deg: float = 3.0
 
 
 @dataclasses.dataclass

@@ -426,6 +426,25 @@ def render_hull(model: HullModel, cameras: Cameras, *, background=(1.0, 1.0, 1.0
     return out.to_views(cameras)
 
 
+def view_dependent(views: Views, model: HullModel, inputs: Views, cfg, *, device: str | None = None) -> Views:
+    """The hull's `views` made view-dependent as `cfg.hull` asks: the outline moved to the input masks'
+    (`view_silhouette`), then the inputs' own pixels where they see the surface (`view_texture`)."""
+    hc = cfg.hull
+    if hc.view_silhouette:
+        from opgen_jax.generation.view_texture import view_silhouetted
+
+        views = view_silhouetted(views, inputs, background=cfg.background, sigma_deg=hc.view_silhouette_sigma_deg,
+                                 max_deg=hc.view_max_deg, band_px=hc.view_silhouette_band_px)
+    if hc.view_texture:
+        from opgen_jax.generation.view_texture import textured_views
+
+        at_inputs = render_hull(model, inputs.cameras, device=device)
+        views = textured_views(views, inputs, np.asarray(at_inputs.depth), sigma_deg=hc.view_sigma_deg,
+                               max_deg=hc.view_max_deg, depth_tol=hc.visibility_tol * model.voxel,
+                               erode_px=hc.view_erode_px, accept_uncovered=hc.view_silhouette)
+    return views
+
+
 @register_generator("hull")
 def make_hull(cfg, *, task=None, device: str | None = None) -> Generator:
     """The `hull` generator: RGB (and masks) of the inputs only; `task` (the true object) is ignored."""
@@ -435,13 +454,6 @@ def make_hull(cfg, *, task=None, device: str | None = None) -> Generator:
         del key  # deterministic
         model = hull_model(inputs, cfg.hull, device=device)
         views = render_hull(model, queries, background=cfg.background, device=device)
-        if cfg.hull.view_texture:  # the inputs' own pixels where they see the surface
-            from opgen_jax.generation.view_texture import textured_views
-
-            at_inputs = render_hull(model, inputs.cameras, device=device)
-            views = textured_views(views, inputs, np.asarray(at_inputs.depth), sigma_deg=cfg.hull.view_sigma_deg,
-                                   max_deg=cfg.hull.view_max_deg, depth_tol=cfg.hull.visibility_tol * model.voxel,
-                                   erode_px=cfg.hull.view_erode_px)
-        return views
+        return view_dependent(views, model, inputs, cfg, device=device)
 
     return Generator("hull", generate)

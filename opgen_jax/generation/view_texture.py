@@ -23,7 +23,7 @@ import numpy as np
 from opgen_jax.geometry import Views
 from opgen_jax.geometry.host import pose_to_matrix
 
-__all__ = ["view_textured", "backproject"]
+__all__ = ["view_textured", "view_silhouetted", "backproject"]
 
 
 def backproject(depth: np.ndarray, poses: np.ndarray, intrinsics) -> np.ndarray:
@@ -74,6 +74,7 @@ def view_textured(
     max_deg: float = 45.0,
     depth_tol: float = 0.01,
     erode_px: int = 1,
+    accept_uncovered: bool = False,
 ) -> np.ndarray:
     """The rendered views re-coloured from the input frames that see each surface point.
 
@@ -86,6 +87,8 @@ def view_textured(
       max_deg: inputs seeing the point at a larger angle from the query's ray give no colour.
       depth_tol: a point is visible in an input if it lies within this (m) of its z-buffer there.
       erode_px: input masks are eroded by this many pixels first (no table colour at the rim).
+      accept_uncovered: a point on an input's mask where the surface's own z-buffer there is empty
+        counts as visible (`view_silhouetted` puts surface where the surface did not reach).
 
     Returns:
       `(N, H, W, 3)` uint8: on surface pixels `a * blend + (1 - a) * own`, with `blend` the
@@ -130,7 +133,10 @@ def view_textured(
         inside = (z[k] > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
         ui, vi = np.clip(ui, 0, W - 1), np.clip(vi, 0, H - 1)
         zb = np.asarray(input_depth[k], np.float64)[vi, ui]
-        ok = inside & masks[k, vi, ui] & (zb > 0) & (z[k] <= zb + depth_tol)
+        seen = (zb > 0) & (z[k] <= zb + depth_tol)
+        if accept_uncovered:
+            seen |= zb <= 0
+        ok = inside & masks[k, vi, ui] & seen
         to_k = in_poses[k, 4:7] - P
         to_k /= np.linalg.norm(to_k, axis=1, keepdims=True) + 1e-12
         ang = np.arccos(np.clip(np.sum(to_q * to_k, axis=1), -1.0, 1.0))
@@ -146,6 +152,86 @@ def view_textured(
     own = out[n_idx, yy, xx]
     out[n_idx, yy, xx] = best[:, None] * blend + (1.0 - best[:, None]) * own
     return np.clip(np.round(out), 0, 255).astype(np.uint8)
+
+
+def view_silhouetted(
+    rendered: Views,
+    inputs: Views,
+    *,
+    background=(1.0, 1.0, 1.0),
+    sigma_deg: float = 10.0,
+    max_deg: float = 45.0,
+    band_px: int = 2,
+) -> Views:
+    """The rendered views with their outline moved to where the input masks put it.
+
+    The surface's silhouette (a smoothed, slightly eroded visual hull's) misses or adds a pixel or
+    two along the object's outline, and at 64 px that is most of what separates its view near the
+    bottleneck from the true one (experiments/results/2026-12-15_cpu_texture_geometry). Here every
+    pixel within `band_px` of the outline is lifted to 3D at the surface's depth (its nearest surface
+    pixel's, off the surface), projected into each input, and given that input's mask value there,
+    weighted by the angle between the two viewing rays as `view_textured` weights colours. The pixel's
+    new coverage is `a * vote + (1 - a) * own`, with `a` the largest weight: at an input's pose the
+    outline is that input's mask (the parallax of a wrong depth vanishes there), far from every input
+    it is the surface's own. Pixels that lose coverage take `background` and depth 0; pixels that gain
+    it take the nearest surface pixel's colour and depth (`view_textured`, run after this with
+    `accept_uncovered=True`, re-colours them from the inputs).
+
+    Reads the inputs' masks only (the demonstration's), never the true object.
+    """
+    import cv2
+    from scipy import ndimage
+
+    from opgen_jax.generation.protocol import project
+
+    images = np.array(rendered.images)
+    depth = np.array(rendered.depth, np.float64)
+    own = np.asarray(rendered.masks, bool) & (depth > 0)
+    masks = own.copy()
+    in_poses = np.asarray(inputs.cameras.poses, np.float64)
+    in_masks = np.asarray(inputs.masks, np.float32)
+    q_poses = np.asarray(rendered.cameras.poses, np.float64)
+    intr = rendered.cameras.intrinsics
+    s2 = 2.0 * np.deg2rad(sigma_deg) ** 2
+    k = np.ones((2 * band_px + 1,) * 2, np.uint8)
+    bg = np.round(np.asarray(background, np.float64) * 255.0).astype(images.dtype)
+    for n in range(len(images)):
+        if not own[n].any() or len(in_poses) == 0:
+            continue
+        m8 = own[n].astype(np.uint8)
+        band = (cv2.dilate(m8, k) > 0) & ~(cv2.erode(m8, k) > 0)
+        _, (iy, ix) = ndimage.distance_transform_edt(~own[n], return_indices=True)
+        d_ext = depth[n][iy, ix]  # off the surface: the nearest surface pixel's depth
+        yy, xx = np.nonzero(band)
+        X = backproject(d_ext[None], q_poses[n:n + 1], intr)[0][yy, xx]  # (P, 3)
+        to_q = q_poses[n, 4:7] - X
+        to_q /= np.linalg.norm(to_q, axis=1, keepdims=True) + 1e-12
+        uv, z = project(X, in_poses, inputs.cameras.intrinsics)  # (K, P, 2), (K, P)
+        num = np.zeros(len(X))
+        den = np.zeros(len(X))
+        best = np.zeros(len(X))
+        H, W = in_masks.shape[1:]
+        for j in range(len(in_poses)):
+            inside = (z[j] > 0) & (uv[j, :, 0] >= 0) & (uv[j, :, 0] < W) & (uv[j, :, 1] >= 0) & (uv[j, :, 1] < H)
+            to_k = in_poses[j, 4:7] - X
+            to_k /= np.linalg.norm(to_k, axis=1, keepdims=True) + 1e-12
+            ang = np.arccos(np.clip(np.sum(to_q * to_k, axis=1), -1.0, 1.0))
+            w = np.where(inside & (ang <= np.deg2rad(max_deg)), np.exp(-ang ** 2 / s2), 0.0)
+            if not w.any():
+                continue
+            num += w * _bilinear(in_masks[j][..., None], uv[j])[:, 0]
+            den += w
+            best = np.maximum(best, w)
+        vote = np.where(den > 0, num / np.maximum(den, 1e-12), 0.0)
+        cover = best * vote + (1.0 - best) * own[n][yy, xx]
+        masks[n][yy, xx] = cover > 0.5
+        gained = masks[n] & ~own[n]
+        images[n][gained] = images[n][iy, ix][gained]
+        depth[n][gained] = d_ext[gained]
+        lost = own[n] & ~masks[n]
+        images[n][lost] = bg
+        depth[n][lost] = 0.0
+    return dataclasses.replace(rendered, images=images, masks=masks, depth=depth.astype(np.asarray(rendered.depth).dtype))
 
 
 def textured_views(rendered: Views, inputs: Views, input_depth: np.ndarray, **kw) -> Views:

@@ -121,3 +121,66 @@ def test_the_table_behind_an_input_never_bleeds_into_the_object(scene):
     out = view_textured(_grey_surface(sc, q), on_table, np.asarray(inputs.depth), erode_px=0)
     m = np.asarray(_grey_surface(sc, q).masks)[0]
     assert excess(out[0])[m].max() <= obj_max + 2.0, (excess(out[0])[m].max(), obj_max)
+
+
+@pytest.fixture(scope="module")
+def hull_views(scene):
+    """The sharp 48-voxel hull of the three inputs, with its own colours and depth, at the inputs,
+    between them and opposite them; the same views with the outline moved to the input masks."""
+    from opgen_jax.generation.hull import hull_model, render_hull
+    from opgen_jax.generation.view_texture import view_silhouetted
+
+    _, sc, inputs = scene
+    model = hull_model(inputs, HullConfig(resolution=48), device="cpu")
+    q = Cameras(poses=np.concatenate([np.asarray(inputs.cameras.poses), np.asarray(_cams([-90, 100], [32, 30]).poses)]),
+                intrinsics=INTR)
+    own = render_hull(model, q, background=(0.0, 0.0, 0.0), device="cpu")
+    return q, own, view_silhouetted(own, inputs, background=(0.0, 0.0, 0.0), band_px=2)
+
+
+def test_at_an_input_pose_the_silhouette_is_that_inputs_mask(scene, hull_views):
+    _, sc, inputs = scene
+    _, own, out = hull_views
+    m_in = np.asarray(inputs.masks)
+    m_own, m_out = np.asarray(own.masks)[:3], np.asarray(out.masks)[:3]
+    # the smoothed hull misses or adds outline pixels at its own inputs; moved, it matches them
+    assert (m_own ^ m_in).sum() > 20, (m_own ^ m_in).sum((1, 2))
+    assert (m_out ^ m_in).sum() <= 2, (m_out ^ m_in).sum((1, 2))
+
+
+def test_far_from_every_input_the_silhouette_is_the_surfaces_own(hull_views):
+    _, own, out = hull_views
+    np.testing.assert_array_equal(np.asarray(out.masks)[4], np.asarray(own.masks)[4])
+    np.testing.assert_array_equal(np.asarray(out.images)[4], np.asarray(own.images)[4])
+
+
+def test_the_moved_outline_keeps_views_consistent_and_changes_only_the_band(hull_views):
+    import cv2
+
+    _, own, out = hull_views
+    m_own, m_out = np.asarray(own.masks), np.asarray(out.masks)
+    d_out, img_out = np.asarray(out.depth), np.asarray(out.images)
+    np.testing.assert_array_equal(m_out, d_out > 0)  # surface exactly where there is depth
+    lost = m_own & ~m_out
+    assert lost.any() and (m_out & ~m_own).any()  # the outline moved both ways
+    assert (img_out[lost] == 0).all()  # lost pixels are the background
+    k = np.ones((5, 5), np.uint8)
+    for n in range(len(m_own)):
+        m8 = m_own[n].astype(np.uint8)
+        far = ~((cv2.dilate(m8, k) > 0) & ~(cv2.erode(m8, k) > 0))  # more than 2 px from the outline
+        np.testing.assert_array_equal(m_out[n][far], m_own[n][far])
+        np.testing.assert_array_equal(img_out[n][far], np.asarray(own.images)[n][far])
+
+
+def test_hull_with_view_silhouette_is_nearer_the_true_views_next_to_inputs(scene):
+    _, sc, inputs = scene
+    views = Views(images=inputs.images, masks=inputs.masks, cameras=inputs.cameras)
+    q = _cams([-98, -78, -62], [30, 35, 40])  # 2 degrees from the inputs (the outline's sigma: 3)
+    true = render(sc, q).to_views(q)
+    miss = {}
+    for sil in (False, True):
+        g = get_generator("hull", GenerationConfig(hull=HullConfig(resolution=48, view_texture=True, view_silhouette=sil)),
+                          device="cpu")
+        out = g.generate(views, q, jax.random.key(0))
+        miss[sil] = int((np.asarray(out.masks) ^ np.asarray(true.masks)).sum())
+    assert miss[True] < 0.5 * miss[False], miss
