@@ -37,6 +37,15 @@ def backproject(depth: np.ndarray, poses: np.ndarray, intrinsics) -> np.ndarray:
     return np.einsum("nij,nhwj->nhwi", T[:, :3, :3], p_cam) + T[:, None, None, :3, 3]
 
 
+def backproject_pixels(depth: np.ndarray, n: np.ndarray, y: np.ndarray, x: np.ndarray, poses: np.ndarray,
+                      intrinsics) -> np.ndarray:
+    """`backproject(depth, poses, intrinsics)[n, y, x]` for the listed pixels only: `(P, 3)` world points."""
+    d = np.asarray(depth, np.float64)[n, y, x]
+    p_cam = np.stack([(x + 0.5 - intrinsics.cx) / intrinsics.fx * d, (y + 0.5 - intrinsics.cy) / intrinsics.fy * d, d], -1)
+    T = pose_to_matrix(np.reshape(np.asarray(poses, np.float64), (-1, 7)))[n]
+    return np.einsum("pij,pj->pi", T[:, :3, :3], p_cam) + T[:, :3, 3]
+
+
 def _bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """`(H, W, C)` image sampled bilinearly at `(P, 2)` continuous pixel coordinates (centres at
     +0.5), the border replicated: OpenCV's remap."""
@@ -103,9 +112,8 @@ def view_textured(
     if not surf.any() or len(inputs) == 0:
         return np.asarray(rendered.images, np.uint8)
     q_poses = np.asarray(rendered.cameras.poses, np.float64)
-    X = backproject(depth, q_poses, rendered.cameras.intrinsics)  # (N, H, W, 3)
     n_idx, yy, xx = np.nonzero(surf)
-    P = X[n_idx, yy, xx]  # (P, 3)
+    P = backproject_pixels(depth, n_idx, yy, xx, q_poses, rendered.cameras.intrinsics)  # (P, 3)
     to_q = q_poses[n_idx, 4:7] - P
     to_q /= np.linalg.norm(to_q, axis=1, keepdims=True) + 1e-12
     in_poses = np.asarray(inputs.cameras.poses, np.float64)
@@ -188,49 +196,53 @@ def view_silhouetted(
     depth = np.array(rendered.depth, np.float64)
     own = np.asarray(rendered.masks, bool) & (depth > 0)
     masks = own.copy()
+    if not own.any() or len(inputs) == 0:
+        return dataclasses.replace(rendered, masks=masks)
     in_poses = np.asarray(inputs.cameras.poses, np.float64)
     in_masks = np.asarray(inputs.masks, np.float32)
     q_poses = np.asarray(rendered.cameras.poses, np.float64)
-    intr = rendered.cameras.intrinsics
-    s2 = 2.0 * np.deg2rad(sigma_deg) ** 2
     k = np.ones((2 * band_px + 1,) * 2, np.uint8)
-    bg = np.round(np.asarray(background, np.float64) * 255.0).astype(images.dtype)
-    for n in range(len(images)):
-        if not own[n].any() or len(in_poses) == 0:
-            continue
+    # per view: the band and the depth extended off the surface; then every view's band pixels at once
+    d_ext = np.zeros_like(depth)
+    near = np.zeros(own.shape, np.int64)  # flat index of each pixel's nearest surface pixel
+    band = np.zeros_like(own)
+    for n in np.nonzero(own.any(axis=(1, 2)))[0]:
         m8 = own[n].astype(np.uint8)
-        band = (cv2.dilate(m8, k) > 0) & ~(cv2.erode(m8, k) > 0)
+        band[n] = (cv2.dilate(m8, k) > 0) & ~(cv2.erode(m8, k) > 0)
         _, (iy, ix) = ndimage.distance_transform_edt(~own[n], return_indices=True)
-        d_ext = depth[n][iy, ix]  # off the surface: the nearest surface pixel's depth
-        yy, xx = np.nonzero(band)
-        X = backproject(d_ext[None], q_poses[n:n + 1], intr)[0][yy, xx]  # (P, 3)
-        to_q = q_poses[n, 4:7] - X
-        to_q /= np.linalg.norm(to_q, axis=1, keepdims=True) + 1e-12
-        uv, z = project(X, in_poses, inputs.cameras.intrinsics)  # (K, P, 2), (K, P)
-        num = np.zeros(len(X))
-        den = np.zeros(len(X))
-        best = np.zeros(len(X))
-        H, W = in_masks.shape[1:]
-        for j in range(len(in_poses)):
-            inside = (z[j] > 0) & (uv[j, :, 0] >= 0) & (uv[j, :, 0] < W) & (uv[j, :, 1] >= 0) & (uv[j, :, 1] < H)
-            to_k = in_poses[j, 4:7] - X
-            to_k /= np.linalg.norm(to_k, axis=1, keepdims=True) + 1e-12
-            ang = np.arccos(np.clip(np.sum(to_q * to_k, axis=1), -1.0, 1.0))
-            w = np.where(inside & (ang <= np.deg2rad(max_deg)), np.exp(-ang ** 2 / s2), 0.0)
-            if not w.any():
-                continue
-            num += w * _bilinear(in_masks[j][..., None], uv[j])[:, 0]
-            den += w
-            best = np.maximum(best, w)
-        vote = np.where(den > 0, num / np.maximum(den, 1e-12), 0.0)
-        cover = best * vote + (1.0 - best) * own[n][yy, xx]
-        masks[n][yy, xx] = cover > 0.5
-        gained = masks[n] & ~own[n]
-        images[n][gained] = images[n][iy, ix][gained]
-        depth[n][gained] = d_ext[gained]
-        lost = own[n] & ~masks[n]
-        images[n][lost] = bg
-        depth[n][lost] = 0.0
+        d_ext[n] = depth[n][iy, ix]  # off the surface: the nearest surface pixel's depth
+        near[n] = iy * own.shape[2] + ix
+    n_idx, yy, xx = np.nonzero(band)
+    X = backproject_pixels(d_ext, n_idx, yy, xx, q_poses, rendered.cameras.intrinsics)  # (P, 3)
+    to_q = q_poses[n_idx, 4:7] - X
+    to_q /= np.linalg.norm(to_q, axis=1, keepdims=True) + 1e-12
+    uv, z = project(X, in_poses, inputs.cameras.intrinsics)  # (K, P, 2), (K, P)
+    s2 = 2.0 * np.deg2rad(sigma_deg) ** 2
+    H, W = in_masks.shape[1:]
+    num = np.zeros(len(X))
+    den = np.zeros(len(X))
+    best = np.zeros(len(X))
+    for j in range(len(in_poses)):
+        inside = (z[j] > 0) & (uv[j, :, 0] >= 0) & (uv[j, :, 0] < W) & (uv[j, :, 1] >= 0) & (uv[j, :, 1] < H)
+        to_k = in_poses[j, 4:7] - X
+        to_k /= np.linalg.norm(to_k, axis=1, keepdims=True) + 1e-12
+        ang = np.arccos(np.clip(np.sum(to_q * to_k, axis=1), -1.0, 1.0))
+        w = np.where(inside & (ang <= np.deg2rad(max_deg)), np.exp(-ang ** 2 / s2), 0.0)
+        if not w.any():
+            continue
+        num += w * _bilinear(in_masks[j][..., None], uv[j])[:, 0]
+        den += w
+        best = np.maximum(best, w)
+    vote = np.where(den > 0, num / np.maximum(den, 1e-12), 0.0)
+    masks[n_idx, yy, xx] = best * vote + (1.0 - best) * own[n_idx, yy, xx] > 0.5
+    gained = masks & ~own
+    g_n, g_y, g_x = np.nonzero(gained)
+    src = near[g_n, g_y, g_x]
+    images[g_n, g_y, g_x] = images[g_n, src // own.shape[2], src % own.shape[2]]
+    depth[gained] = d_ext[gained]
+    lost = own & ~masks
+    images[lost] = np.round(np.asarray(background, np.float64) * 255.0).astype(images.dtype)
+    depth[lost] = 0.0
     return dataclasses.replace(rendered, images=images, masks=masks, depth=depth.astype(np.asarray(rendered.depth).dtype))
 
 
