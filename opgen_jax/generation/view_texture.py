@@ -167,7 +167,7 @@ def view_silhouetted(
     inputs: Views,
     *,
     background=(1.0, 1.0, 1.0),
-    sigma_deg: float = 10.0,
+    sigma_deg: float = 3.0,
     max_deg: float = 45.0,
     band_px: int = 2,
 ) -> Views:
