@@ -33,9 +33,9 @@ import numpy as np
 
 def renderers(run: Path, silhouette_sigmas=()):
     from opgen_jax.demo import segment_object
-    from opgen_jax.generation.hull import hull_model, render_hull
+    from opgen_jax.generation.hull import hull_model, render_hull, view_dependent
     from opgen_jax.generation.stage import generation_inputs
-    from opgen_jax.generation.view_texture import fill_off_mask, view_silhouetted, view_textured
+    from opgen_jax.generation.view_texture import fill_off_mask, view_textured
     from opgen_jax.pipeline import Pipeline
     from opgen_jax.rundir import RunDir, load_config
     from opgen_jax.world.render import build_scene, render
@@ -57,12 +57,13 @@ def renderers(run: Path, silhouette_sigmas=()):
         return v, view_textured(v, inputs, hull_at_inputs, **kw)
 
     def r_hull_silhouette(sigma):  # the method's own option: the outline from the input masks (no truth)
+        gcfg = dataclasses.replace(cfg.generator, hull=dataclasses.replace(
+            hc, view_texture=True, view_silhouette=True, view_silhouette_sigma_deg=sigma))
+
         def fn(cams):
-            v = render_hull(model, cams, background=cfg.generator.background, device="cpu")
-            v = view_silhouetted(v, inputs, background=cfg.generator.background, sigma_deg=sigma,
-                                 max_deg=hc.view_max_deg, band_px=hc.view_silhouette_band_px)
-            return segment_object(view_textured(v, inputs, hull_at_inputs, accept_uncovered=True, **kw),
-                                  np.asarray(v.masks))
+            v = render_hull(model, cams, background=gcfg.background, device="cpu")
+            v = view_dependent(v, model, inputs, gcfg, device="cpu")
+            return segment_object(np.asarray(v.images), np.asarray(v.masks))
         return fn
 
     def true_mask(cams):

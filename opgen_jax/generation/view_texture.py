@@ -28,13 +28,8 @@ __all__ = ["view_textured", "view_silhouetted", "backproject"]
 
 def backproject(depth: np.ndarray, poses: np.ndarray, intrinsics) -> np.ndarray:
     """`(N, H, W)` depth along +z of cameras `(N, 7)` -> `(N, H, W, 3)` world points (pixel centres)."""
-    N, H, W = depth.shape
-    u = (np.arange(W) + 0.5 - intrinsics.cx) / intrinsics.fx
-    v = (np.arange(H) + 0.5 - intrinsics.cy) / intrinsics.fy
-    uu, vv = np.meshgrid(u, v)
-    p_cam = np.stack([uu[None] * depth, vv[None] * depth, depth], axis=-1)  # (N, H, W, 3)
-    T = pose_to_matrix(np.reshape(np.asarray(poses, np.float64), (-1, 7)))
-    return np.einsum("nij,nhwj->nhwi", T[:, :3, :3], p_cam) + T[:, None, None, :3, 3]
+    n, y, x = (a.ravel() for a in np.indices(np.shape(depth)))
+    return backproject_pixels(depth, n, y, x, poses, intrinsics).reshape(*np.shape(depth), 3)
 
 
 def backproject_pixels(depth: np.ndarray, n: np.ndarray, y: np.ndarray, x: np.ndarray, poses: np.ndarray,
@@ -44,6 +39,17 @@ def backproject_pixels(depth: np.ndarray, n: np.ndarray, y: np.ndarray, x: np.nd
     p_cam = np.stack([(x + 0.5 - intrinsics.cx) / intrinsics.fx * d, (y + 0.5 - intrinsics.cy) / intrinsics.fy * d, d], -1)
     T = pose_to_matrix(np.reshape(np.asarray(poses, np.float64), (-1, 7)))[n]
     return np.einsum("pij,pj->pi", T[:, :3, :3], p_cam) + T[:, :3, 3]
+
+
+def _ray_weights(points: np.ndarray, to_q: np.ndarray, centre: np.ndarray, ok: np.ndarray, s2: float,
+                 max_deg: float) -> np.ndarray:
+    """Per point, the weight of the input camera at `centre`: a Gaussian (`s2` = 2 sigma^2, radians)
+    in the angle between its ray to the point and the query's (`to_q`, unit), 0 where not `ok` or
+    beyond `max_deg`."""
+    to_k = centre - points
+    to_k /= np.linalg.norm(to_k, axis=1, keepdims=True) + 1e-12
+    ang = np.arccos(np.clip(np.sum(to_q * to_k, axis=1), -1.0, 1.0))
+    return np.where(ok & (ang <= np.deg2rad(max_deg)), np.exp(-ang ** 2 / s2), 0.0)
 
 
 def _bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -144,11 +150,7 @@ def view_textured(
         seen = (zb > 0) & (z[k] <= zb + depth_tol)
         if accept_uncovered:
             seen |= zb <= 0
-        ok = inside & masks[k, vi, ui] & seen
-        to_k = in_poses[k, 4:7] - P
-        to_k /= np.linalg.norm(to_k, axis=1, keepdims=True) + 1e-12
-        ang = np.arccos(np.clip(np.sum(to_q * to_k, axis=1), -1.0, 1.0))
-        w = np.where(ok & (ang <= np.deg2rad(max_deg)), np.exp(-ang ** 2 / s2), 0.0)
+        w = _ray_weights(P, to_q, in_poses[k, 4:7], inside & masks[k, vi, ui] & seen, s2, max_deg)
         if not w.any():
             continue
         c = _bilinear(images[k], uv[k])
@@ -224,10 +226,7 @@ def view_silhouetted(
     best = np.zeros(len(X))
     for j in range(len(in_poses)):
         inside = (z[j] > 0) & (uv[j, :, 0] >= 0) & (uv[j, :, 0] < W) & (uv[j, :, 1] >= 0) & (uv[j, :, 1] < H)
-        to_k = in_poses[j, 4:7] - X
-        to_k /= np.linalg.norm(to_k, axis=1, keepdims=True) + 1e-12
-        ang = np.arccos(np.clip(np.sum(to_q * to_k, axis=1), -1.0, 1.0))
-        w = np.where(inside & (ang <= np.deg2rad(max_deg)), np.exp(-ang ** 2 / s2), 0.0)
+        w = _ray_weights(X, to_q, in_poses[j, 4:7], inside, s2, max_deg)
         if not w.any():
             continue
         num += w * _bilinear(in_masks[j][..., None], uv[j])[:, 0]
