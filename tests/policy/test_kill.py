@@ -126,7 +126,13 @@ def test_group_killed_between_the_models_saves(data, tmp_path, monkeypatch):
     kinds = [w for w, _ in seen]
     # the first evaluation's writes: model 0's best, latest, metrics, then model 1's
     first = kinds.index("metrics", kinds.index("metrics") + 1) + 1
-    for n in range(3, first + 1):  # from model 0's best (after both config.json) to model 1's metrics
+    assert kinds[2:first] == ["best", "latest", "metrics"] * 2, kinds
+    # a kill before write n leaves writes 1..n-1: model 0 with a best checkpoint only and model 1
+    # with nothing (n = 4), model 0 complete and model 1 with nothing (6), model 0 complete and
+    # model 1 without its metrics.json (8). Every state a model can be left in (nothing, best only,
+    # best and latest, complete) appears beside another state of the other model; a kill at the
+    # remaining writes (3, 5, 7) leaves the same per-model states in another pairing.
+    for n in (first - 4, first - 2, first):
         outs = [tmp_path / f"k{n}-0", tmp_path / f"k{n}-1"]
         metrics = killed_then_resumed(monkeypatch, n, train_group, paths, outs, [cfg] * 2, keys, progress=False)
         for i in range(2):
