@@ -200,14 +200,14 @@ class Pipeline:
         run_stage(self.run, "atg", self.keys["atg"], ["atg/trajectories.npz", "atg/stats.json"],
                   self._atg, log=self.log)
 
-    def planning_task(self, demo):
+    def planning_task(self, demo, mesh=None):
         """The task as the method knows it: the generated mesh, the demo's bottleneck, skill phase
         and estimated centre, and the task's specification (kind, start workspace); nothing of
-        the true object."""
+        the true object. `mesh` replaces the generated mesh (a diagnostic's: e.g. the true one)."""
         from opgen_jax.world.task import Skill, Task
 
         sl = demo.skill_slice
-        return Task(name=self.task.name, kind=self.task.kind, mesh=self.mesh(),
+        return Task(name=self.task.name, kind=self.task.kind, mesh=self.mesh() if mesh is None else mesh,
                     object_center=self.object_center(), bottleneck=np.asarray(demo.bottleneck_pose, np.float64),
                     skill=Skill(eef_poses=np.asarray(demo.eef_poses[sl], np.float64),
                                 gripper=np.asarray(demo.gripper[sl], np.float32)),

@@ -16,7 +16,7 @@ from opgen_jax.augment.labels import action_chunks, gripper_labels, oversampling
 from opgen_jax.augment.near import bottleneck_distance, densify_near, near_facts
 from opgen_jax.geometry import Cameras, Intrinsics, as_se3
 
-__all__ = ["RenderFn", "camera_poses", "render_in_batches", "build_dataset"]
+__all__ = ["RenderFn", "camera_poses", "render_in_batches", "label_trajectories", "build_dataset"]
 
 RenderFn = Callable[[Cameras], np.ndarray]
 """`render_fn(cameras) -> (N, H, W, 3) uint8` images of the segmented object."""
@@ -39,6 +39,40 @@ def render_in_batches(render_fn: RenderFn, cam_poses: np.ndarray, intrinsics: In
             out[s:e] = np.asarray(render_fn(Cameras(poses=jnp.asarray(cam_poses[s:e]), intrinsics=intrinsics)))
             bar.update(e - s)
     return out
+
+
+def label_trajectories(eef_poses: np.ndarray, episode_ends: np.ndarray, bottleneck: np.ndarray, cfg: AugmentConfig,
+                       *, densify: bool = True) -> dict:
+    """The dataset's poses and labels from trajectories, without images: what `build_dataset` stores
+    besides the images and camera poses (and what a label diagnostic replays).
+
+    Args:
+      eef_poses: `(K, 7)` EEF poses, episodes concatenated, each ending at the bottleneck.
+      episode_ends: `(E,)` cumulative ends.
+      bottleneck: `(7,)` bottleneck EEF pose.
+      cfg: labelling and oversampling options (`close_radius`, `densify_radius`, ...).
+      densify: apply `cfg.densify_radius` (False where the images are given, e.g. the demo's frames).
+
+    Returns:
+      `{eef_pose (K', 7) float64, episode_ends (E,), gripper (K',), action (K', horizon, 7),
+      weight (K',), near (K',) bool, densified: poses added (int)}`.
+    """
+    eef_poses = np.asarray(eef_poses, np.float64)
+    episode_ends = np.asarray(episode_ends, np.int64)
+    k0 = len(eef_poses)
+    if densify and cfg.densify_radius > 0:
+        eef_poses, episode_ends = densify_near(eef_poses, episode_ends, bottleneck, cfg.densify_radius,
+                                               cfg.densify_step)
+    if cfg.close_radius is None:  # the paper's rule: "close" and "oversampled" are the same poses
+        g = gripper_labels(eef_poses, bottleneck, cfg.gripper_radius)
+        near = g > 0.5
+    else:
+        g = gripper_labels(eef_poses, bottleneck, cfg.close_radius)
+        near = bottleneck_distance(eef_poses, bottleneck) < cfg.gripper_radius
+    return {"eef_pose": eef_poses, "episode_ends": episode_ends, "gripper": g,
+            "action": action_chunks(eef_poses, episode_ends, g, cfg.horizon),
+            "weight": oversampling_weights(near, cfg.oversample_fraction), "near": near,
+            "densified": int(len(eef_poses) - k0)}
 
 
 def build_dataset(
@@ -74,30 +108,18 @@ def build_dataset(
       and where the labels turn on (`augment.near.near_facts`: label_onset_m, near_spacing_mm);
       with `cfg.densify_radius` > 0 also `densified` (poses added, or why none were).
     """
-    eef_poses = np.asarray(eef_poses, np.float64)
-    episode_ends = np.asarray(episode_ends, np.int64)
+    lab = label_trajectories(eef_poses, episode_ends, bottleneck, cfg, densify=images is None)
+    eef_poses, episode_ends, g, chunks, w, near = (lab[k] for k in ("eef_pose", "episode_ends", "gripper", "action",
+                                                                    "weight", "near"))
     extra: dict = {}
     if cfg.densify_radius > 0:
-        if images is not None:  # the demo's own frames (no_aug): the added poses have no image
-            extra["densified"] = "not applied: the images were given (the demonstration's own frames)"
-        else:
-            k0 = len(eef_poses)
-            eef_poses, episode_ends = densify_near(eef_poses, episode_ends, bottleneck, cfg.densify_radius,
-                                                   cfg.densify_step)
-            extra["densified"] = int(len(eef_poses) - k0)
+        extra["densified"] = lab["densified"] if images is None else \
+            "not applied: the images were given (the demonstration's own frames)"
     cam = camera_poses(eef_poses, T_eef_cam)
     if images is None:
         if render_fn is None:
             raise ValueError("build_dataset needs render_fn or images")
         images = render_in_batches(render_fn, cam, intrinsics, cfg.render_batch, progress=progress)
-    if cfg.close_radius is None:  # the paper's rule: "close" and "oversampled" are the same poses
-        g = gripper_labels(eef_poses, bottleneck, cfg.gripper_radius)
-        near = g > 0.5
-    else:
-        g = gripper_labels(eef_poses, bottleneck, cfg.close_radius)
-        near = bottleneck_distance(eef_poses, bottleneck) < cfg.gripper_radius
-    chunks = action_chunks(eef_poses, episode_ends, g, cfg.horizon)
-    w = oversampling_weights(near, cfg.oversample_fraction)
     meta = {
         "num_points": int(len(eef_poses)),
         "horizon": int(cfg.horizon),

@@ -14,6 +14,7 @@ from opgen_jax.evaluate.rollout import (
     CollisionChecker,
     PolicyFn,
     RolloutResult,
+    label_replay_policy,
     oracle_policy,
     rollout,
 )
@@ -38,6 +39,7 @@ __all__ = [
     "CollisionChecker",
     "PolicyFn",
     "RolloutResult",
+    "label_replay_policy",
     "oracle_policy",
     "rollout",
     "Observation",

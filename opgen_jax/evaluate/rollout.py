@@ -19,7 +19,7 @@ from opgen_jax.errors import ConfigError
 from opgen_jax.evaluate.simulator import Simulator
 from opgen_jax.geometry import pose6_to_se3, relative, rotation_angle, se3_to_pose6, slerp
 
-__all__ = ["PolicyFn", "RolloutResult", "CollisionChecker", "rollout", "oracle_policy", "advance"]
+__all__ = ["PolicyFn", "RolloutResult", "CollisionChecker", "rollout", "oracle_policy", "label_replay_policy", "advance"]
 
 PolicyFn = Callable[[np.ndarray, jax.Array], jax.Array]
 """`policy_fn(images (N, H, W, 3) uint8, key) -> (N, A, 7)` relative EEF actions
@@ -363,5 +363,54 @@ def oracle_policy(
         if simulator.last_poses is None:
             raise RuntimeError("oracle_policy: the simulator has not rendered any pose yet")
         return fn(jnp.asarray(simulator.last_poses, jnp.float32))
+
+    return policy_fn
+
+
+def label_replay_policy(
+    simulator: Simulator,
+    eef_poses: np.ndarray,
+    actions: np.ndarray,
+    *,
+    rot_weight_m: float = 0.02,
+    n_actions: int | None = None,
+) -> PolicyFn:
+    """A privileged policy that memorises a dataset perfectly: at the pose the simulator just
+    rendered (`simulator.last_poses`) it returns the action chunk of the dataset's nearest pose,
+    nearest by position distance + `rot_weight_m` x rotation angle (rad).
+
+    It is what a policy reproducing its labels exactly does (the chunk's relative motions executed
+    from where it is, its gripper labels as they are), so its stops are the ceiling the labels
+    themselves set on the 1 cm criterion, whatever the images. A diagnostic only: it reads the
+    true pose. Deterministic: the key is unused.
+
+    Args:
+      simulator: the simulator whose rendered poses it reads.
+      eef_poses: `(K, 7)` wxyz_xyz dataset poses.
+      actions: `(K, H, 7)` their action chunks (`augment.stage.label_trajectories`).
+      rot_weight_m: metres per radian of rotation in the nearest-pose distance.
+      n_actions: the first this many actions of each chunk (None: all H).
+
+    Returns:
+      `policy_fn(images, key) -> (N, n_actions, 7)`.
+    """
+    P = jnp.asarray(np.asarray(eef_poses, np.float32))
+    A = jnp.asarray(np.asarray(actions, np.float32)[:, : n_actions or None])
+    if P.ndim != 2 or P.shape[1] != 7 or A.ndim != 3 or A.shape[0] != P.shape[0] or A.shape[2] != 7:
+        raise ValueError(f"label_replay_policy: eef_poses must be (K, 7) and actions (K, H, 7), got "
+                         f"{tuple(P.shape)} and {tuple(np.shape(actions))}")
+
+    @jax.jit
+    def nearest(E):
+        dp = jnp.linalg.norm(E[:, None, 4:7] - P[None, :, 4:7], axis=-1)
+        dot = jnp.abs(jnp.einsum("nq,kq->nk", E[:, :4], P[:, :4]))
+        ang = 2.0 * jnp.arccos(jnp.clip(dot, 0.0, 1.0))
+        return A[jnp.argmin(dp + rot_weight_m * ang, axis=1)]
+
+    def policy_fn(images, key):
+        del images, key
+        if simulator.last_poses is None:
+            raise RuntimeError("label_replay_policy: the simulator has not rendered any pose yet")
+        return nearest(jnp.asarray(simulator.last_poses, jnp.float32))
 
     return policy_fn

@@ -176,3 +176,74 @@ def test_nearest_is_the_start_when_moving_away(setup):
     d0 = np.linalg.norm(starts[:, 4:7] - task.bottleneck[4:7], axis=1)
     np.testing.assert_allclose(res.nearest, np.minimum(d0, res.distance), atol=1e-6)
     assert (res.distance > d0).all()  # the starts face the object: retreating moves away
+
+
+def _straight_paths(task, starts, step_m=0.002):
+    """Poses along the straight (SLERP) path from each start to the bottleneck, about `step_m`
+    apart, episodes concatenated: (poses (K, 7) float64, episode ends)."""
+    import jaxlie
+
+    from opgen_jax.geometry import slerp
+
+    out, ends = [], []
+    T1 = jaxlie.SE3(jnp.asarray(task.bottleneck, jnp.float32))
+    for s in starts:
+        n = int(np.ceil(np.linalg.norm(s[4:7] - task.bottleneck[4:7]) / step_m))
+        t = jnp.linspace(0.0, 1.0, n + 1)
+        T0 = jaxlie.SE3(jnp.asarray(s))
+        out.append(np.asarray(jax.vmap(lambda ti, T0=T0: slerp(T0, T1, ti).wxyz_xyz)(t), np.float64))
+        ends.append(sum(map(len, out)))
+    return np.concatenate(out), np.asarray(ends)
+
+
+def test_label_replay_retraces_its_dataset_and_stops_at_the_label_onset(setup):
+    """Started on a dataset trajectory, the replay policy's composed chunks retrace it pose by pose
+    and close at its first pose labelled 1 (within 1 cm): the labels' own stop."""
+    from opgen_jax.augment.config import AugmentConfig
+    from opgen_jax.augment.stage import label_trajectories
+    from opgen_jax.evaluate.rollout import label_replay_policy
+
+    task, sim, _ = setup
+    starts = eval_starts(task, 3, "narrow", seed=0)
+    poses, ends = _straight_paths(task, starts)
+    lab = label_trajectories(poses, ends, task.bottleneck, AugmentConfig())
+    res = _run(setup, label_replay_policy(sim, lab["eef_pose"], lab["action"]), starts, max_steps=300,
+               record_trajectory=True)
+    assert res.closed.all() and res.success.all()
+    begins = np.concatenate([[0], ends[:-1]])
+    for i, (b, e) in enumerate(zip(begins, ends, strict=True)):
+        onset = b + int(np.argmax(lab["gripper"][b:e] > 0.5))  # the episode's first label-1 pose
+        assert res.steps[i] == onset - b
+        np.testing.assert_allclose(res.trajectory[i, : onset - b + 1], poses[b : onset + 1], atol=1e-4)
+        np.testing.assert_allclose(res.final_poses[i], poses[onset], atol=1e-4)
+        d = np.linalg.norm(poses[onset, 4:7] - task.bottleneck[4:7])
+        assert 0.01 - 0.0021 < d < 0.01  # within one pose step inside the 1 cm label radius
+    # a smaller close radius moves the stop inside it
+    tight = label_trajectories(poses, ends, task.bottleneck, AugmentConfig(close_radius=0.006))
+    res6 = _run(setup, label_replay_policy(sim, tight["eef_pose"], tight["action"]), starts, max_steps=300)
+    assert res6.success.all() and (res6.distance < 0.006).all() and (res6.distance > 0.006 - 0.0021).all()
+
+
+def test_label_replay_picks_the_nearest_pose_by_position_and_rotation():
+    """Two dataset poses 1 cm apart, turned 0 and 90 degrees about z: with 2 cm per radian the
+    rotation decides (queries 4 mm from the first, turned 10 and 80 degrees, get the first's and
+    the second's chunk); with weight 0 the position alone does (the query 6 mm out gets the second's)."""
+    from opgen_jax.evaluate.rollout import label_replay_policy
+
+    class Sim:
+        last_poses = None
+
+    def pose(deg, x):
+        h = np.radians(deg) / 2
+        return np.array([np.cos(h), 0.0, 0.0, np.sin(h), x, 0.0, 0.0])
+
+    P = np.stack([pose(0, 0.0), pose(90, 0.01)])
+    A = np.stack([np.full((4, 7), 1.0), np.full((4, 7), 2.0)])
+    sim = Sim()
+    sim.last_poses = np.stack([pose(10, 0.004), pose(80, 0.004), pose(0, 0.006)])
+    picked = np.asarray(label_replay_policy(sim, P, A, rot_weight_m=0.02)(None, None))[:, 0, 0]
+    np.testing.assert_array_equal(picked, [1.0, 2.0, 1.0])  # rotation decides: 1.57 rad x 2 cm > 2 mm
+    picked0 = np.asarray(label_replay_policy(sim, P, A, rot_weight_m=0.0)(None, None))[:, 0, 0]
+    np.testing.assert_array_equal(picked0, [1.0, 1.0, 2.0])  # position alone
+    with pytest.raises(ValueError, match="actions"):
+        label_replay_policy(sim, P, A[:1])

@@ -1,0 +1,154 @@
+"""The ceiling the labels set: rollouts of a policy that memorises its dataset perfectly.
+
+    python experiments/diagnostics/label_replay.py preset=paper task=mug [--starts 100] \
+        [--labels default "augment.close_radius=0.007" "augment.densify_radius=0.02"] \
+        [--json replay.json] [--md replay.md] [--png replay_stops.png]
+
+At every control cycle the policy reads the pose the simulator rendered and returns the action
+chunk of the dataset's nearest pose (`evaluate.rollout.label_replay_policy`): the chunk's relative
+motions, executed from where the EEF is, and its gripper labels as they are. No network and no
+image is involved, so where it stops is where the labelling rule and the pose density put the
+close command for a policy that reproduces its labels exactly (issue 15, item 5: is 1 cm a knife
+edge?). Each `--labels` entry is one labelling (a space-separated list of `augment.*` overrides,
+or `default`), applied to the same trajectories.
+
+The trajectories are the ATG stage's for the config's method and variant, planned on the task's
+TRUE mesh (with the object centre estimated from the demo, as the method has it): the diagnostic
+reads the true object, so that no generator's geometry enters the measurement. The starts, the
+success rule (close within 1 cm) and the collision test are the evaluation's (`eval.*`, the GT
+renderer; the physics check is off: only the close command's distance is measured).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import tempfile
+import time
+from pathlib import Path
+
+
+def _augment(overrides: list[str], spec: str):
+    """The augment config of one `--labels` entry (`default` or `augment.<key>=<value> ...`),
+    composed with the run's overrides: hydra checks its keys and values."""
+    from opgen_jax.compose import compose_config
+    from opgen_jax.errors import ConfigError
+
+    items = [] if spec.strip() == "default" else spec.split()
+    if any(not i.startswith("augment.") for i in items):
+        raise ConfigError(f"--labels {spec!r}: each entry is augment.<key>=<value> or 'default'")
+    return compose_config([*overrides, *items]).augment
+
+
+def trajectories(cfg, pipe):
+    """The ATG trajectories of `cfg` planned on the task's true mesh: (poses (K, 7), episode ends, stats)."""
+    import numpy as np
+
+    from opgen_jax.atg import generate_trajectories
+    from opgen_jax.collision import WarpMesh, bake_sdf
+    from opgen_jax.pipeline import _key
+
+    demo = pipe.demo()
+    ptask = pipe.planning_task(demo, mesh=pipe.task.mesh)
+    sdf = bake_sdf(ptask.mesh, voxel_size=cfg.sdf.voxel_size, padding=cfg.sdf.padding, device=pipe.device,
+                   sign=cfg.sdf.sign)
+    handle = WarpMesh(ptask.mesh, device=pipe.device, sign=cfg.sdf.sign)
+    trajs, stats = generate_trajectories(_key(cfg, "atg"), ptask, sdf, handle, pipe.atg_cfg(), demo.T_eef_cam,
+                                         intrinsics=demo.intrinsics)
+    return np.asarray(trajs.poses, np.float64), np.asarray(trajs.episode_ends, np.int64), stats
+
+
+def replay(overrides: list[str], labels: list[str], n_starts: int | None = None, rot_weight_m: float = 0.02,
+           log=print) -> dict:
+    """Rollouts of the label-replay policy for each labelling; returns `{"config", "labels": {spec: ...}}`."""
+    import jax
+    import numpy as np
+
+    from opgen_jax.augment.near import near_facts
+    from opgen_jax.augment.stage import label_trajectories
+    from opgen_jax.compose import compose_config
+    from opgen_jax.evaluate import evaluate_policy, label_replay_policy
+    from opgen_jax.pipeline import Pipeline
+    from opgen_jax.renderers import make_simulator
+    from opgen_jax.report.stops import stop_summaries
+    from opgen_jax.rundir import RunDir
+
+    cfg = compose_config(overrides)
+    ev = dataclasses.replace(cfg.eval, n_starts=n_starts or cfg.eval.n_starts, simulator="gt",
+                             physics=dataclasses.replace(cfg.eval.physics, enabled=False))
+    cfg = dataclasses.replace(cfg, eval=ev)
+    augs = {spec: _augment(overrides, spec) for spec in labels}  # every entry checked before the long work
+    out: dict = {"config": {"overrides": overrides, "n_starts": ev.n_starts, "rot_weight_m": rot_weight_m},
+                 "labels": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        pipe = Pipeline(cfg, RunDir(Path(tmp) / "run"), log=lambda _: None)
+        demo = pipe.demo()
+        t0 = time.perf_counter()
+        poses, ends, stats = trajectories(cfg, pipe)
+        log(f"[replay] {len(ends)} trajectories, {len(poses)} poses on the true mesh "
+            f"({time.perf_counter() - t0:.0f} s)")
+        out["atg"] = {"num_trajectories": int(len(ends)), "num_points": int(len(poses)),
+                      "collision_fraction": float(stats.get("collision_fraction", float("nan")))}
+        sim = make_simulator("gt", pipe.task, demo, pipe.device)
+        b = np.asarray(demo.bottleneck_pose, np.float64)
+        for spec, acfg in augs.items():
+            lab = label_trajectories(poses, ends, b, acfg)
+            policy = label_replay_policy(sim, lab["eef_pose"], lab["action"], rot_weight_m=rot_weight_m)
+            t0 = time.perf_counter()
+            res = evaluate_policy(policy, pipe.task, ev, jax.random.key(0), simulator=sim,
+                                  T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics)
+            summ = stop_summaries(res)
+            out["labels"][spec] = {"results": res, "stops": summ, "num_points": int(len(lab["eef_pose"])),
+                                   **near_facts(lab["eef_pose"], lab["episode_ends"], b, lab["gripper"])}
+            log(f"[replay] {spec}: " + ", ".join(
+                f"{w} {res[w]['successes']}/{res[w]['n']} < 1 cm, median stop {summ[w]['median_cm'] or float('nan'):.2f} cm"
+                for w in ("narrow", "omni")) + f" ({time.perf_counter() - t0:.0f} s)")
+    return out
+
+
+def markdown(out: dict) -> str:
+    """The stops table (`report.stops.stop_table`) per labelling and start set, with the label onset."""
+    from opgen_jax.report.stops import stop_table
+
+    rows = []
+    for spec, r in out["labels"].items():
+        onset = r["label_onset_m"]["median"]
+        for w, s in r["stops"].items():
+            rows.append(([spec, f"{100 * onset:.2f}" if onset is not None else "–", w], s))
+    return stop_table(rows, first=("labels", "onset (cm)", "starts"))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("overrides", nargs="*", help="config overrides, e.g. preset=paper task=mug")
+    ap.add_argument("--labels", nargs="+", default=["default"],
+                    help="labellings: 'default' or space-separated augment.<key>=<value> overrides")
+    ap.add_argument("--starts", type=int, default=None, help="starts per set (default eval.n_starts)")
+    ap.add_argument("--rot-weight", type=float, default=0.02, help="m per rad in the nearest-pose distance")
+    ap.add_argument("--json", help="write every result here")
+    ap.add_argument("--md", help="write the stops table here")
+    ap.add_argument("--png", help="the share closed within x cm, per labelling (report.stops.plot_stop_cdf)")
+    args = ap.parse_args(argv)
+    from opgen_jax.errors import OpgenError
+
+    try:
+        out = replay(args.overrides, args.labels, args.starts, args.rot_weight)
+    except OpgenError as e:
+        print(f"error: {e}")
+        return 2
+    table = markdown(out)
+    print(table)
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1))
+    if args.md:
+        Path(args.md).write_text(table + "\n")
+    if args.png:
+        from opgen_jax.report.stops import plot_stop_cdf
+
+        plot_stop_cdf({spec: r["results"] for spec, r in out["labels"].items()}, args.png)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
