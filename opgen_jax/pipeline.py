@@ -101,7 +101,7 @@ class Pipeline:
         gen = generator_name(cfg)
         k_gen = config_key(k_demo, gen, cfg.generator if gen else None, cfg.nerf if gen else None, cfg.mesh_resolution)
         # K is augment.num_points; the ATG stage runs with it whatever atg.num_points says
-        k_atg = config_key(k_gen, cfg.sdf, self.atg_cfg(), cfg.task)
+        k_atg = config_key(k_gen, cfg.sdf, self.atg_cfg().cache_key_part(), cfg.task)
         k_data = config_key(k_atg, cfg.augment.cache_key_part(), self.spec)
         # the schedule of the training and its writes (policy.group, checkpoint_every) leaves the
         # policy the same: not in the key

@@ -187,6 +187,8 @@ RULES: list[tuple[str, Callable, str]] = [
     ("atg.w_table", *_NONNEG), ("atg.w_rot", *_NONNEG),
     ("atg.collision_margin", *_NONNEG), ("atg.plan_buffer", *_NONNEG), ("atg.table_margin", *_NONNEG),
     ("atg.goal_exempt_radius", *_NONNEG), ("atg.approach_m", *_NONNEG), ("atg.bow_max", *_NONNEG),
+    ("atg.approach_cone_deg", lambda v: 0 <= v < 90, "must be in [0, 90) degrees"),
+    ("atg.approach_rot_deg", lambda v: 0 <= v <= 180, "must be in [0, 180] degrees"),
     ("atg.num_anchors", *_NONNEG), ("atg.vrf_perturb_deg", *_NONNEG), ("atg.start_perturb_deg", *_NONNEG),
     ("atg.azimuth_range_deg", _pair(-360, 720, strict=True), "must be (low, high) degrees with low < high"),
     ("atg.radius", lambda v: v is None or (len(v) == 2 and 0 < v[0] <= v[1]),

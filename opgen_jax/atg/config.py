@@ -40,6 +40,16 @@ class ATGConfig:
         trajectories cross the collision-exempt zone from every side (measured on mug: motion
         directions within 1.5 cm of the bottleneck as spread out as far away), which leaves the
         policy's last centimetres ambiguous. 0 plans to the bottleneck itself.
+      approach_cone_deg: 0 (the default): every approach runs down the one approach axis, so
+        all trajectories share their last `approach_m` pose for pose, and no dataset pose lies
+        beside that line. An angle (deg): each trajectory's approach direction is drawn in the
+        cone of this half-angle about the axis (uniform on the cone's cap), its pre-grasp
+        `approach_m` back along it; the approaches still end on the bottleneck, so a pose
+        beside the axis has a label that leads back to the bottleneck (docs/stops.md, "The
+        approach line").
+      approach_rot_deg: 0 (the default): the approach keeps the bottleneck's orientation. An
+        angle (deg): each pre-grasp orientation is the bottleneck's turned by up to this angle
+        about a random axis, and the approach turns back to it (SLERP) on its way in.
       bow_max: largest lateral bow (m) of the random initialisations.
       num_anchors: anchors S_ap per trajectory, uniform in arc length (endpoints excluded).
       vrf_perturb_deg: largest random rotation (deg) added after view re-focus.
@@ -78,6 +88,8 @@ class ATGConfig:
     table_margin: float = 0.005
     goal_exempt_radius: float = 0.03
     approach_m: float = 0.03
+    approach_cone_deg: float = 0.0
+    approach_rot_deg: float = 0.0
     bow_max: float = 0.2
     num_anchors: int = 8
     vrf_perturb_deg: float = 5.0
@@ -92,3 +104,10 @@ class ATGConfig:
     arm_iters: int = 6
     arm_start_iters: int = 100
     arm_damping: float = 0.05
+
+    def cache_key_part(self) -> dict:
+        """The fields that make the ATG stage's cache key (`rundir.config_key` of this dict equals
+        that of the config itself). The approach options are left out while they are 0, so a run
+        folder made before they existed keeps its key: its trajectories are what 0 makes."""
+        off = {f for f in ("approach_cone_deg", "approach_rot_deg") if getattr(self, f) == 0}
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in off}

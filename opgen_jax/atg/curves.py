@@ -251,8 +251,9 @@ def resample(curves: TrajCurve, counts: jax.Array, ctx: PlanContext, cfg: ATGCon
 
 @functools.partial(jax.jit, static_argnames=("cfg", "spec"))
 def batch_curves(plan: PlanResult, starts, goal, keys, ctx: PlanContext, cfg: ATGConfig, spec: VariantSpec) -> TrajCurve:
-    return jax.vmap(lambda x, om, s, k: make_curve(x, om, s, goal, k, cfg, spec, ctx))(
-        plan.positions, plan.omega, starts, keys
+    """`make_curve` per trajectory; `goal` `(7,)` shared or `(n, 7)`, one each."""
+    return jax.vmap(lambda x, om, s, g, k: make_curve(x, om, s, g, k, cfg, spec, ctx))(
+        plan.positions, plan.omega, starts, jnp.broadcast_to(goal, starts.shape), keys
     )
 
 

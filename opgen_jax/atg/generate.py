@@ -32,7 +32,7 @@ from opgen_jax.atg.stats import object_points, step_angles, trajectory_stats
 from opgen_jax.atg.variants import variant_spec
 from opgen_jax.collision import EEFSpheres, SDFGrid, WarpMesh, eef_spheres, sphere_clearance
 from opgen_jax.errors import ConfigError
-from opgen_jax.geometry import Intrinsics
+from opgen_jax.geometry import Intrinsics, slerp
 
 __all__ = ["Trajectories", "generate_trajectories"]
 
@@ -160,6 +160,9 @@ def generate_trajectories(
     approach_dir = np.asarray(jaxlie.SO3(jnp.asarray(bottleneck[:4])).as_matrix(), np.float64)[:, 2]
     pre_grasp = bottleneck.copy()
     pre_grasp[4:7] -= cfg.approach_m * approach_dir
+    if cfg.approach_cone_deg > 0 or cfg.approach_rot_deg > 0:  # one pre-grasp per trajectory
+        # a key of its own: with the options off, every other draw is as before
+        pre_grasp = approach_pre_grasps(jax.random.fold_in(key, 0xA99), bottleneck, cfg.num_trajectories, cfg)
     goal = jnp.asarray(pre_grasp, jnp.float32)
     ctx = PlanContext(
         spheres=spheres,
@@ -304,17 +307,56 @@ def _approach_points(planned_lengths: np.ndarray, cfg: ATGConfig) -> int:
     return int(min(n, max(1, (cfg.num_points - 2 * len(planned_lengths)) // (2 * len(planned_lengths)))))
 
 
+def approach_pre_grasps(key: jax.Array, bottleneck: np.ndarray, n: int, cfg: ATGConfig) -> np.ndarray:
+    """`(n, 7)` float64 pre-grasp poses, one per trajectory (`atg.approach_cone_deg`,
+    `atg.approach_rot_deg`): each `approach_m` back from the bottleneck along a direction drawn
+    uniformly on the cap of the cone of half-angle `approach_cone_deg` about the approach axis
+    (EEF +z), its orientation the bottleneck's turned by an angle uniform in `[0,
+    approach_rot_deg]` about a uniformly random axis (in the EEF frame)."""
+    b = np.asarray(bottleneck, np.float64)
+    with jax.enable_x64(True):
+        R_b = np.asarray(jaxlie.SO3(jnp.asarray(b[:4])).as_matrix(), np.float64)
+    k_dir, k_az, k_axis, k_ang = jax.random.split(key, 4)
+    cos_c = np.cos(np.radians(cfg.approach_cone_deg))
+    cos_t = 1.0 - np.asarray(jax.random.uniform(k_dir, (n,)), np.float64) * (1.0 - cos_c)
+    sin_t = np.sqrt(np.clip(1.0 - cos_t**2, 0.0, None))
+    phi = 2 * np.pi * np.asarray(jax.random.uniform(k_az, (n,)), np.float64)
+    local = np.stack([sin_t * np.cos(phi), sin_t * np.sin(phi), cos_t], axis=-1)  # about EEF +z
+    out = np.repeat(b[None], n, 0)
+    out[:, 4:7] = b[4:7] - cfg.approach_m * local @ R_b.T
+    if cfg.approach_rot_deg > 0:
+        axis = np.asarray(jax.random.normal(k_axis, (n, 3)), np.float64)
+        axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+        ang = np.radians(cfg.approach_rot_deg) * np.asarray(jax.random.uniform(k_ang, (n,)), np.float64)
+        with jax.enable_x64(True):
+            turn = jaxlie.SO3.exp(jnp.asarray(axis * ang[:, None]))
+            out[:, :4] = np.asarray((jaxlie.SO3(jnp.asarray(b[:4])) @ turn).wxyz)
+    return out
+
+
 def _append_approach(poses: np.ndarray, counts: np.ndarray, bottleneck: np.ndarray, pre_grasp: np.ndarray,
                      n_app: int) -> tuple[np.ndarray, np.ndarray]:
-    """Appends `n_app` poses from the pre-grasp to the bottleneck (ending on it) to every trajectory."""
+    """Appends `n_app` poses from the pre-grasp to the bottleneck (ending on it) to every trajectory:
+    linear in position, SLERP from the pre-grasp's orientation to the bottleneck's. `pre_grasp`
+    `(7,)` is every trajectory's, `(n, 7)` one per trajectory (by index in `counts`)."""
     if n_app == 0:
         return poses, counts
     tau = (np.arange(1, n_app + 1) / n_app)[:, None]
-    seg = np.repeat(bottleneck[None], n_app, 0).astype(np.float32)
-    seg[:, 4:7] = (pre_grasp[4:7] + tau * (bottleneck[4:7] - pre_grasp[4:7])).astype(np.float32)
+    pre = np.broadcast_to(np.asarray(pre_grasp, np.float64), (len(counts), 7))
+
+    def segment(p):
+        seg = np.repeat(bottleneck[None], n_app, 0).astype(np.float32)
+        seg[:, 4:7] = (p[4:7] + tau * (bottleneck[4:7] - p[4:7])).astype(np.float32)
+        if not np.array_equal(p[:4], bottleneck[:4]):  # the approach turns to the bottleneck's orientation
+            with jax.enable_x64(True):
+                q = slerp(jaxlie.SE3(jnp.asarray(p)), jaxlie.SE3(jnp.asarray(bottleneck, jnp.float64)),
+                          jnp.asarray(tau[:, 0])).wxyz_xyz
+            seg[:, :4] = np.asarray(q)[:, :4]
+        return seg
+
     parts, start = [], 0
-    for c in counts:
+    for i, c in enumerate(counts):
         if c > 0:
-            parts += [poses[start:start + c], seg]
+            parts += [poses[start:start + c], segment(pre[i])]
         start += c
     return np.concatenate(parts, 0), np.where(counts > 0, counts + n_app, 0)

@@ -244,8 +244,10 @@ def plan_one(start, goal, sdf: SDFGrid, key: jax.Array, cfg: ATGConfig, ctx: Pla
 
 @functools.partial(jax.jit, static_argnames=("cfg",))
 def plan_batch(starts, goal, sdf: SDFGrid, keys, ctx: PlanContext, cfg: ATGConfig) -> PlanResult:
-    """`jit(vmap(plan_one))` over starts `(n, 7)` and keys `(n, 2)`; results batched `(n, ...)`."""
-    return jax.vmap(lambda s, k: plan_one(s, goal, sdf, k, cfg, ctx))(starts, keys)
+    """`jit(vmap(plan_one))` over starts `(n, 7)`, goals (`(7,)` shared or `(n, 7)`, one each) and
+    keys `(n, 2)`; results batched `(n, ...)`."""
+    goals = jnp.broadcast_to(goal, starts.shape)
+    return jax.vmap(lambda s, g, k: plan_one(s, g, sdf, k, cfg, ctx))(starts, goals, keys)
 
 
 @functools.partial(jax.jit, static_argnames=("cfg",))
@@ -261,20 +263,22 @@ def refine_batch(paths, starts, goal, sdf: SDFGrid, guide, ctx: PlanContext, cfg
       Batched `PlanResult`s.
     """
 
-    def one(x0, start, g):
+    def one(x0, start, goal, g):
         params = _optimise(x0, start, goal, sdf, ctx, cfg, g)
         x, om, min_clear, table_ok, smooth = _assess(params, start, goal, sdf, ctx, cfg, g)
         ok = (min_clear >= cfg.collision_margin) & table_ok
         return PlanResult(positions=x, omega=om, feasible=ok, min_clearance=min_clear, cost=smooth)
 
-    return jax.vmap(one)(paths, starts, guide)
+    return jax.vmap(one)(paths, starts, jnp.broadcast_to(goal, starts.shape), guide)
 
 
 @functools.partial(jax.jit, static_argnames=("cfg",))
 def linear_paths(starts, goal, cfg: ATGConfig) -> PlanResult:
-    """Straight lines with no collision avoidance (the `linear` variant), batched `(n, ...)`."""
+    """Straight lines with no collision avoidance (the `linear` variant), batched `(n, ...)`; the
+    goal `(7,)` shared or `(n, 7)`, one each."""
     t = jnp.linspace(0.0, 1.0, cfg.num_waypoints)
-    x = starts[:, None, 4:] + t[None, :, None] * (goal[4:] - starts[:, None, 4:])
+    goals = jnp.broadcast_to(goal, starts.shape)
+    x = starts[:, None, 4:] + t[None, :, None] * (goals[:, None, 4:] - starts[:, None, 4:])
     n = starts.shape[0]
     return PlanResult(
         positions=x,

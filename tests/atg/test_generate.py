@@ -138,3 +138,58 @@ def test_no_approach_plans_to_the_bottleneck(scene):
     assert stats["approach_points"] == 0 and len(traj.poses) == 120
     np.testing.assert_allclose(traj.poses[traj.episode_ends - 1], np.broadcast_to(task.bottleneck, (len(traj.episode_ends), 7)),
                                atol=1e-6)
+
+
+def test_approach_pre_grasps_lie_in_the_cone_and_turn_within_the_bound():
+    """`approach_m` back from the bottleneck, at most `approach_cone_deg` off its approach axis,
+    at most `approach_rot_deg` turned, spread over the cone (not all on one line), and the same
+    for the same key; both options 0: the one pre-grasp on the axis."""
+    from opgen_jax.atg.generate import approach_pre_grasps
+
+    task = box_task()
+    b = np.asarray(task.bottleneck, np.float64)
+    z = np.asarray(jaxlie.SO3(jnp.asarray(b[:4])).as_matrix())[:, 2]
+    cfg = dataclasses.replace(CFG, approach_cone_deg=20.0, approach_rot_deg=10.0)
+    pre = approach_pre_grasps(jax.random.key(3), b, 400, cfg)
+    back = b[4:7] - pre[:, 4:7]
+    np.testing.assert_allclose(np.linalg.norm(back, axis=1), cfg.approach_m, rtol=1e-9)
+    tilt = np.degrees(np.arccos(np.clip(back @ z / cfg.approach_m, -1, 1)))
+    assert tilt.max() <= 20.0 + 1e-9 and tilt.max() > 18.0 and np.median(tilt) > 10.0  # the cap's median: 14.1
+    turn = np.degrees(2 * np.arccos(np.clip(np.abs(pre[:, :4] @ b[:4]), 0, 1)))
+    assert turn.max() <= 10.0 + 1e-6 and turn.max() > 9.0
+    np.testing.assert_array_equal(pre, approach_pre_grasps(jax.random.key(3), b, 400, cfg))
+    off = approach_pre_grasps(jax.random.key(3), b, 4, CFG)
+    np.testing.assert_allclose(off[:, 4:7], np.broadcast_to(b[4:7] - CFG.approach_m * z, (4, 3)), atol=1e-12)
+    np.testing.assert_array_equal(off[:, :4], np.broadcast_to(b[:4], (4, 4)))
+
+
+def test_coned_and_turned_approaches_end_on_the_bottleneck_from_their_own_pre_grasps(scene):
+    """With `approach_cone_deg` and `approach_rot_deg`, each trajectory's last poses run straight
+    from its own pre-grasp (the plan's last pose) to the bottleneck, turning (SLERP) to its
+    orientation; the approaches differ between trajectories; the exact collision check holds."""
+    from opgen_jax.geometry import rotation_angle
+
+    task, handle, sdf = scene
+    cfg = dataclasses.replace(CFG, approach_cone_deg=15.0, approach_rot_deg=8.0)
+    traj, stats = generate_trajectories(jax.random.key(0), task, sdf, handle, cfg)
+    assert stats["collision_fraction"] == 0.0 and stats["margin_violation_fraction"] == 0.0
+    n_app = stats["approach_points"]
+    g = np.asarray(task.bottleneck, np.float64)
+    z = np.asarray(jaxlie.SO3(jnp.asarray(g[:4])).as_matrix())[:, 2]
+    begins = np.concatenate([[0], traj.episode_ends[:-1]])
+    dirs = []
+    for s, e in zip(begins, traj.episode_ends, strict=True):
+        seg = traj.poses[s:e][-(n_app + 1):].astype(np.float64)  # the pre-grasp and the approach
+        off = seg[:, 4:7] - g[4:7]
+        d = -off[0] / np.linalg.norm(off[0])
+        np.testing.assert_allclose(np.linalg.norm(off[0]), cfg.approach_m, atol=1e-4)
+        np.testing.assert_allclose(off - (off @ -d)[:, None] * -d, 0.0, atol=1e-5)  # on its own line
+        np.testing.assert_allclose(seg[-1], g, atol=1e-5)  # ends on the bottleneck
+        assert np.degrees(np.arccos(d @ z)) <= 15.0 + 1e-3
+        ang = np.degrees(np.asarray(rotation_angle(jaxlie.SE3(jnp.asarray(seg, jnp.float32)),
+                                                   jaxlie.SE3(jnp.asarray(g, jnp.float32)))))
+        assert ang[0] <= 8.0 + 1e-3 and np.all(np.diff(ang) < 1e-3)  # turns back to the bottleneck's
+        dirs.append(d)
+    dirs = np.asarray(dirs)
+    assert np.degrees(np.arccos(np.clip(dirs @ dirs.T, -1, 1))).max() > 3.0  # not one line
+    assert len(traj.poses) == cfg.num_points
