@@ -3,6 +3,7 @@
     python experiments/diagnostics/label_replay.py preset=paper task=mug [--starts 100] \
         [--labels default "augment.close_radius=0.007" "augment.densify_radius=0.02"] \
         [--json replay.json] [--md replay.md] [--png replay_stops.png]
+    python experiments/diagnostics/label_replay.py --from-json a.json b.json ... --md table.md   # tables only
 
 At every control cycle the policy reads the pose the simulator rendered and returns the action
 chunk of the dataset's nearest pose (`evaluate.rollout.label_replay_policy`): the chunk's relative
@@ -79,7 +80,8 @@ def replay(overrides: list[str], labels: list[str], n_starts: int | None = None,
                              physics=dataclasses.replace(cfg.eval.physics, enabled=False))
     cfg = dataclasses.replace(cfg, eval=ev)
     augs = {spec: _augment(overrides, spec) for spec in labels}  # every entry checked before the long work
-    out: dict = {"config": {"overrides": overrides, "n_starts": ev.n_starts, "rot_weight_m": rot_weight_m},
+    out: dict = {"config": {"overrides": overrides, "n_starts": ev.n_starts, "rot_weight_m": rot_weight_m,
+                            "task": cfg.task.name, "atg": {k: getattr(cfg.atg, k) for k in ATG_KEYS}},
                  "labels": {}}
     with tempfile.TemporaryDirectory() as tmp:
         pipe = Pipeline(cfg, RunDir(Path(tmp) / "run"), log=lambda _: None)
@@ -100,6 +102,7 @@ def replay(overrides: list[str], labels: list[str], n_starts: int | None = None,
                                   T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics)
             summ = stop_summaries(res)
             out["labels"][spec] = {"results": res, "stops": summ, "num_points": int(len(lab["eef_pose"])),
+                                   "augment": {k: getattr(acfg, k) for k in AUGMENT_KEYS},
                                    **near_facts(lab["eef_pose"], lab["episode_ends"], b, lab["gripper"])}
             log(f"[replay] {spec}: " + ", ".join(
                 f"{w} {res[w]['successes']}/{res[w]['n']} < 1 cm, median stop {summ[w]['median_cm'] or float('nan'):.2f} cm"
@@ -107,16 +110,62 @@ def replay(overrides: list[str], labels: list[str], n_starts: int | None = None,
     return out
 
 
-def markdown(out: dict) -> str:
-    """The stops table (`report.stops.stop_table`) per labelling and start set, with the label onset."""
+ATG_KEYS = ("approach_m", "approach_cone_deg", "approach_rot_deg")
+AUGMENT_KEYS = ("gripper_radius", "close_radius", "densify_radius", "densify_step")
+
+
+def _lead(out: dict) -> tuple[str, str]:
+    """(task, the approach options in effect) of one replay, for a table's leading cells."""
+    c = out["config"]
+    a = c["atg"]
+    atg = f"cone {a['approach_cone_deg']:g}°" + (f", turn {a['approach_rot_deg']:g}°" if a["approach_rot_deg"] else "")
+    return c["task"], atg
+
+
+def _labels(r: dict) -> str:
+    """The labelling in effect of one replay's entry."""
+    a = r["augment"]
+    close = a["gripper_radius"] if a["close_radius"] is None else a["close_radius"]
+    out = f"close < {100 * close:g} cm" + (" (paper)" if a["close_radius"] is None else "")
+    return out + (f", densify {100 * a['densify_radius']:g} cm" if a["densify_radius"] else "")
+
+
+def markdown(outs: list[dict]) -> str:
+    """The stops table (`report.stops.stop_table`) per replay, labelling and start set, with the
+    label onset (the median over trajectories of the first close-labelled pose's distance)."""
     from opgen_jax.report.stops import stop_table
 
     rows = []
-    for spec, r in out["labels"].items():
-        onset = r["label_onset_m"]["median"]
-        for w, s in r["stops"].items():
-            rows.append(([spec, f"{100 * onset:.2f}" if onset is not None else "–", w], s))
-    return stop_table(rows, first=("labels", "onset (cm)", "starts"))
+    for out in outs:
+        task, atg = _lead(out)
+        for r in out["labels"].values():
+            onset = r["label_onset_m"]["median"]
+            for w, s in r["stops"].items():
+                rows.append(([task, atg, _labels(r), f"{100 * onset:.2f}" if onset is not None else "–", w], s))
+    return stop_table(rows, first=("task", "ATG", "labels", "onset (cm)", "starts"))
+
+
+def summary(outs: list[dict]) -> str:
+    """Per (ATG options, labelling) found on every task: the 1 cm success averaged over the tasks."""
+    from opgen_jax.report.tables import markdown_table
+
+    cells: dict = {}
+    for out in outs:
+        task, atg = _lead(out)
+        for r in out["labels"].values():
+            cells.setdefault((atg, _labels(r)), {})[task] = (r["stops"]["narrow"]["within"],
+                                                             r["stops"]["omni"]["within"])
+    tasks = sorted({_lead(o)[0] for o in outs})
+    rows = []
+    for (atg, spec), per in cells.items():
+        if set(per) != set(tasks):
+            continue
+        nar = [100 * per[t][0] for t in tasks]
+        omn = [100 * per[t][1] for t in tasks]
+        rows.append([atg, spec, *(f"{a:.0f} / {b:.0f}" for a, b in zip(nar, omn, strict=True)),
+                     f"{sum(nar) / len(nar):.1f} / {sum(omn) / len(omn):.1f}"])
+    return markdown_table(("ATG", "labels", *(f"{t} (N / O %)" for t in tasks), "mean (N / O %)"), rows,
+                          align="ll" + "r" * (len(tasks) + 1))
 
 
 def main(argv=None) -> int:
@@ -129,24 +178,31 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="write every result here")
     ap.add_argument("--md", help="write the stops table here")
     ap.add_argument("--png", help="the share closed within x cm, per labelling (report.stops.plot_stop_cdf)")
+    ap.add_argument("--max-cm", type=float, default=3.0, help="the figure's distance axis (cm)")
+    ap.add_argument("--from-json", nargs="+", metavar="JSON",
+                    help="no rollouts: the tables of replays written before with --json")
     args = ap.parse_args(argv)
     from opgen_jax.errors import OpgenError
 
     try:
-        out = replay(args.overrides, args.labels, args.starts, args.rot_weight)
-    except OpgenError as e:
+        if args.from_json:
+            outs = [json.loads(Path(f).read_text()) for f in args.from_json]
+        else:
+            outs = [replay(args.overrides, args.labels, args.starts, args.rot_weight)]
+    except (OpgenError, OSError, json.JSONDecodeError) as e:
         print(f"error: {e}")
         return 2
-    table = markdown(out)
+    table = markdown(outs) + "\n\n" + summary(outs)
     print(table)
-    if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=1))
+    if args.json and not args.from_json:
+        Path(args.json).write_text(json.dumps(outs[0], indent=1))
     if args.md:
         Path(args.md).write_text(table + "\n")
     if args.png:
         from opgen_jax.report.stops import plot_stop_cdf
 
-        plot_stop_cdf({spec: r["results"] for spec, r in out["labels"].items()}, args.png)
+        plot_stop_cdf({f"{', '.join(_lead(o))}, {_labels(r)}": r["results"]
+                       for o in outs for r in o["labels"].values()}, args.png, max_cm=args.max_cm)
     return 0
 
 

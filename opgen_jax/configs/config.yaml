@@ -14,6 +14,14 @@ defaults:
 # exactly that many (an `atg.num_points=N` on the command line is taken as augment.num_points=N).
 atg:
   num_points: ${augment.num_points}
+  # the approaches converge on the bottleneck from a 30-degree cone, not down one shared line, and
+  # the close label turns on inside 0.7 cm, not at the first pose inside 1 cm: a policy that
+  # reproduces its labels exactly then stops within the 1 cm criterion on 87 % / 73 % of the
+  # mug, drill and fryer starts (Narrow / Omni) instead of 53 % / 44 % (docs/stops.md, "The
+  # label ceiling"). atg.approach_cone_deg=0 augment.close_radius=null is the paper-literal rule.
+  approach_cone_deg: 30.0
+augment:
+  close_radius: 0.007
 
 # Where hydra puts things: single runs write only to `run_dir`; a sweep (`opgen run -m ...`) puts
 # one run directory per job under runs/sweep-<time>/<the swept overrides> (cli.sweep_naming leaves

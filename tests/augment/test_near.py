@@ -158,7 +158,8 @@ def test_default_options_keep_the_dataset_stage_key(tmp_path):
     from opgen_jax.rundir import config_key
 
     def keys(*over):
-        cfg = compose_config(["preset=smoke", "device=cpu", *over])
+        # the options off (the project's defaults turn close_radius and the approach cone on)
+        cfg = compose_config(["preset=smoke", "device=cpu", "augment.close_radius=null", "atg.approach_cone_deg=0", *over])
         return cfg, Pipeline(cfg, RunDir(tmp_path / str(len(list(tmp_path.iterdir())))), log=lambda _: None)
 
     cfg, p = keys()
