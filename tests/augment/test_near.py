@@ -169,3 +169,18 @@ def test_default_options_keep_the_dataset_stage_key(tmp_path):
     on = {keys(o)[1].keys["dataset"] for o in ("augment.close_radius=0.006", "augment.densify_radius=0.03")}
     assert len(on) == 2 and p.keys["dataset"] not in on
     assert keys("augment.close_radius=0.006")[1].keys["atg"] == p.keys["atg"]  # the trajectories are reused
+
+
+def test_the_projects_defaults_are_the_measured_label_fix():
+    """The project's config turns on the 0.7 cm close label and the 30-degree approach cone
+    (docs/stops.md, "The label ceiling"); the library's dataclasses keep the paper-literal rule."""
+    from opgen_jax.atg import ATGConfig
+    from opgen_jax.cli import compose_config
+
+    for preset in ("smoke", "cpu", "paper"):
+        cfg = compose_config([f"preset={preset}", "device=cpu"])
+        assert cfg.augment.close_radius == 0.007 and cfg.atg.approach_cone_deg == 30.0, preset
+        assert cfg.atg.approach_rot_deg == 0.0
+    assert AugmentConfig().close_radius is None and ATGConfig().approach_cone_deg == 0.0
+    old = compose_config(["preset=smoke", "device=cpu", "augment.close_radius=null", "atg.approach_cone_deg=0"])
+    assert old.augment.close_radius is None and old.atg.approach_cone_deg == 0.0
