@@ -119,6 +119,8 @@ def _lead(out: dict) -> tuple[str, str]:
     c = out["config"]
     a = c["atg"]
     atg = f"cone {a['approach_cone_deg']:g}°" + (f", turn {a['approach_rot_deg']:g}°" if a["approach_rot_deg"] else "")
+    if a["approach_m"] != 0.03:  # the default approach length
+        atg += f", approach {100 * a['approach_m']:g} cm"
     return c["task"], atg
 
 
@@ -145,27 +147,33 @@ def markdown(outs: list[dict]) -> str:
     return stop_table(rows, first=("task", "ATG", "labels", "onset (cm)", "starts"))
 
 
+ISSUE_TASKS = ("mug", "drill", "fryer")  # issue 15's three tasks
+
+
 def summary(outs: list[dict]) -> str:
-    """Per (ATG options, labelling) found on every task: the 1 cm success averaged over the tasks."""
+    """Per (ATG options, labelling): the 1 cm success on each task ("–" where not run), its mean
+    over issue 15's three tasks where all three ran, and over every task where all ran."""
     from opgen_jax.report.tables import markdown_table
 
     cells: dict = {}
     for out in outs:
         task, atg = _lead(out)
         for r in out["labels"].values():
-            cells.setdefault((atg, _labels(r)), {})[task] = (r["stops"]["narrow"]["within"],
-                                                             r["stops"]["omni"]["within"])
-    tasks = sorted({_lead(o)[0] for o in outs})
-    rows = []
-    for (atg, spec), per in cells.items():
-        if set(per) != set(tasks):
-            continue
-        nar = [100 * per[t][0] for t in tasks]
-        omn = [100 * per[t][1] for t in tasks]
-        rows.append([atg, spec, *(f"{a:.0f} / {b:.0f}" for a, b in zip(nar, omn, strict=True)),
-                     f"{sum(nar) / len(nar):.1f} / {sum(omn) / len(omn):.1f}"])
-    return markdown_table(("ATG", "labels", *(f"{t} (N / O %)" for t in tasks), "mean (N / O %)"), rows,
-                          align="ll" + "r" * (len(tasks) + 1))
+            cells.setdefault((atg, _labels(r)), {})[task] = (100 * r["stops"]["narrow"]["within"],
+                                                             100 * r["stops"]["omni"]["within"])
+    tasks = [t for t in ISSUE_TASKS if any(t in per for per in cells.values())]
+    tasks += sorted({t for per in cells.values() for t in per} - set(tasks))
+
+    def mean(per, names):
+        if not names or any(t not in per for t in names):
+            return "–"
+        return f"{sum(per[t][0] for t in names) / len(names):.1f} / {sum(per[t][1] for t in names) / len(names):.1f}"
+
+    rows = [[atg, spec, *(f"{per[t][0]:.0f} / {per[t][1]:.0f}" if t in per else "–" for t in tasks),
+             mean(per, [t for t in ISSUE_TASKS if t in tasks]), mean(per, tasks)]
+            for (atg, spec), per in cells.items()]
+    return markdown_table(("ATG", "labels", *(f"{t} (N / O %)" for t in tasks), "mean: mug, drill, fryer",
+                           f"mean: all {len(tasks)}"), rows, align="ll" + "r" * (len(tasks) + 2))
 
 
 def main(argv=None) -> int:
