@@ -170,7 +170,7 @@ def summary(outs: list[dict]) -> str:
         return f"{sum(per[t][0] for t in names) / len(names):.1f} / {sum(per[t][1] for t in names) / len(names):.1f}"
 
     rows = [[atg, spec, *(f"{per[t][0]:.0f} / {per[t][1]:.0f}" if t in per else "–" for t in tasks),
-             mean(per, [t for t in ISSUE_TASKS if t in tasks]), mean(per, tasks)]
+             mean(per, list(ISSUE_TASKS) if set(ISSUE_TASKS) <= set(tasks) else []), mean(per, tasks)]
             for (atg, spec), per in cells.items()]
     return markdown_table(("ATG", "labels", *(f"{t} (N / O %)" for t in tasks), "mean: mug, drill, fryer",
                            f"mean: all {len(tasks)}"), rows, align="ll" + "r" * (len(tasks) + 2))
