@@ -121,6 +121,8 @@ def _lead(out: dict) -> tuple[str, str]:
     atg = f"cone {a['approach_cone_deg']:g}°" + (f", turn {a['approach_rot_deg']:g}°" if a["approach_rot_deg"] else "")
     if a["approach_m"] != 0.03:  # the default approach length
         atg += f", approach {100 * a['approach_m']:g} cm"
+    if c.get("rot_weight_m", 0.02) != 0.02:  # the replay's own setting, not the dataset's
+        atg += f" (replay: {100 * c['rot_weight_m']:g} cm/rad)"
     return c["task"], atg
 
 
