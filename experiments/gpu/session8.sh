@@ -8,6 +8,7 @@
 #   bash experiments/gpu/session8.sh probe         # appearance gap of the hull rungs (GT views vs training views)
 #   bash experiments/gpu/session8.sh nerf [rungs]  # eval.simulator=nerf for the named rungs (default: hull ub)
 #   bash experiments/gpu/session8.sh train [rungs] # eval.simulator=train: each policy in its own dataset's renderer
+#   bash experiments/gpu/session8.sh replay        # the labels' ceiling (label_replay.py) into the sweep folder
 #   bash experiments/gpu/session8.sh collect       # small files into $OUT
 #   bash experiments/gpu/session8.sh all [rungs]   # background: ladder, then the train and nerf evaluations of
 #                                                  # [rungs] (default: every rung run), then the probe; poll, collect.
@@ -66,6 +67,12 @@ case "$1" in
       timeout 280 ${PYTHON:-python3} -m opgen_jax.cli eval rung=$r $COMMON eval.simulator=nerf "run_dir='$S/rung=$r'" 2>&1 \
         | tr '\r' '\n' | grep -E "^\| |done in" | tail -4
     done ;;
+  replay)
+    # the ceiling the labels set for this task and preset (docs/stops.md): a perfect memoriser of
+    # the dataset, beside the trained rungs' stops; no checkpoint needed
+    mkdir -p "$S"
+    timeout 300 ${PYTHON:-python3} experiments/diagnostics/label_replay.py preset=${PRESET:-paper} task=${TASK:-mug} ${EXTRA:-} \
+      --labels default --json "$S/label_replay.json" --md "$S/label_replay.md" 2>&1 | tr "\r" "\n" | grep -E "^\[replay\]" ;;
   train)
     for r in ${2:-hull ub}; do
       timeout 280 ${PYTHON:-python3} -m opgen_jax.cli eval rung=$r $COMMON eval.simulator=train "run_dir='$S/rung=$r'" 2>&1 \
