@@ -213,18 +213,23 @@ class Pipeline:
                                 gripper=np.asarray(demo.gripper[sl], np.float32)),
                     workspace=self.task.workspace, bottleneck_threshold=float(demo.bottleneck_threshold))
 
-    def _atg(self) -> None:
+    def plan_trajectories(self, demo, ptask):
+        """The ATG stage's planning on `ptask`'s mesh (`planning_task`): `(Trajectories, stats)`."""
         from opgen_jax.atg import generate_trajectories
         from opgen_jax.collision import WarpMesh, bake_sdf
+
+        sdf = bake_sdf(ptask.mesh, voxel_size=self.cfg.sdf.voxel_size, padding=self.cfg.sdf.padding,
+                       device=self.device, sign=self.cfg.sdf.sign)
+        handle = WarpMesh(ptask.mesh, device=self.device, sign=self.cfg.sdf.sign)
+        return generate_trajectories(_key(self.cfg, "atg"), ptask, sdf, handle, self.atg_cfg(), demo.T_eef_cam,
+                                     intrinsics=demo.intrinsics)
+
+    def _atg(self) -> None:
         from opgen_jax.report.plots import plot_trajectories_3d
 
         demo = self.demo()
         ptask = self.planning_task(demo)
-        sdf = bake_sdf(ptask.mesh, voxel_size=self.cfg.sdf.voxel_size, padding=self.cfg.sdf.padding,
-                       device=self.device, sign=self.cfg.sdf.sign)
-        handle = WarpMesh(ptask.mesh, device=self.device, sign=self.cfg.sdf.sign)
-        trajs, stats = generate_trajectories(_key(self.cfg, "atg"), ptask, sdf, handle, self.atg_cfg(), demo.T_eef_cam,
-                                             intrinsics=demo.intrinsics)
+        trajs, stats = self.plan_trajectories(demo, ptask)
         stats = dict(stats)
         # the planner saw the generated mesh; what counts is the true object (issue 4)
         stats["collision_fraction_planning_mesh"] = stats.pop("collision_fraction")

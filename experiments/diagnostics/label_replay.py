@@ -42,21 +42,13 @@ def _augment(overrides: list[str], spec: str):
     return compose_config([*overrides, *items]).augment
 
 
-def trajectories(cfg, pipe):
-    """The ATG trajectories of `cfg` planned on the task's true mesh: (poses (K, 7), episode ends, stats)."""
+def trajectories(pipe):
+    """The ATG trajectories of the pipeline's config planned on the task's true mesh:
+    (poses (K, 7), episode ends, stats)."""
     import numpy as np
 
-    from opgen_jax.atg import generate_trajectories
-    from opgen_jax.collision import WarpMesh, bake_sdf
-    from opgen_jax.pipeline import _key
-
     demo = pipe.demo()
-    ptask = pipe.planning_task(demo, mesh=pipe.task.mesh)
-    sdf = bake_sdf(ptask.mesh, voxel_size=cfg.sdf.voxel_size, padding=cfg.sdf.padding, device=pipe.device,
-                   sign=cfg.sdf.sign)
-    handle = WarpMesh(ptask.mesh, device=pipe.device, sign=cfg.sdf.sign)
-    trajs, stats = generate_trajectories(_key(cfg, "atg"), ptask, sdf, handle, pipe.atg_cfg(), demo.T_eef_cam,
-                                         intrinsics=demo.intrinsics)
+    trajs, stats = pipe.plan_trajectories(demo, pipe.planning_task(demo, mesh=pipe.task.mesh))
     return np.asarray(trajs.poses, np.float64), np.asarray(trajs.episode_ends, np.int64), stats
 
 
@@ -87,7 +79,7 @@ def replay(overrides: list[str], labels: list[str], n_starts: int | None = None,
         pipe = Pipeline(cfg, RunDir(Path(tmp) / "run"), log=lambda _: None)
         demo = pipe.demo()
         t0 = time.perf_counter()
-        poses, ends, stats = trajectories(cfg, pipe)
+        poses, ends, stats = trajectories(pipe)
         log(f"[replay] {len(ends)} trajectories, {len(poses)} poses on the true mesh "
             f"({time.perf_counter() - t0:.0f} s)")
         out["atg"] = {"num_trajectories": int(len(ends)), "num_points": int(len(poses)),

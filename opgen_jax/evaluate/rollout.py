@@ -357,11 +357,17 @@ def oracle_policy(
     """
     tgt = jnp.asarray(np.asarray(target, np.float32))
     fn = jax.jit(jax.vmap(lambda e: _oracle_one(e, tgt, step_m, step_rad, radius, horizon)))
+    return _from_rendered_poses(simulator, fn, "oracle_policy")
+
+
+def _from_rendered_poses(simulator: Simulator, fn, name: str) -> PolicyFn:
+    """A `PolicyFn` that ignores the images and key and applies `fn` to the `(N, 7)` poses the
+    simulator just rendered (`simulator.last_poses`): the privileged policies' common part."""
 
     def policy_fn(images, key):
         del images, key
         if simulator.last_poses is None:
-            raise RuntimeError("oracle_policy: the simulator has not rendered any pose yet")
+            raise RuntimeError(f"{name}: the simulator has not rendered any pose yet")
         return fn(jnp.asarray(simulator.last_poses, jnp.float32))
 
     return policy_fn
@@ -373,7 +379,6 @@ def label_replay_policy(
     actions: np.ndarray,
     *,
     rot_weight_m: float = 0.02,
-    n_actions: int | None = None,
 ) -> PolicyFn:
     """A privileged policy that memorises a dataset perfectly: at the pose the simulator just
     rendered (`simulator.last_poses`) it returns the action chunk of the dataset's nearest pose,
@@ -389,13 +394,12 @@ def label_replay_policy(
       eef_poses: `(K, 7)` wxyz_xyz dataset poses.
       actions: `(K, H, 7)` their action chunks (`augment.stage.label_trajectories`).
       rot_weight_m: metres per radian of rotation in the nearest-pose distance.
-      n_actions: the first this many actions of each chunk (None: all H).
 
     Returns:
-      `policy_fn(images, key) -> (N, n_actions, 7)`.
+      `policy_fn(images, key) -> (N, H, 7)`.
     """
     P = jnp.asarray(np.asarray(eef_poses, np.float32))
-    A = jnp.asarray(np.asarray(actions, np.float32)[:, : n_actions or None])
+    A = jnp.asarray(np.asarray(actions, np.float32))
     if P.ndim != 2 or P.shape[1] != 7 or A.ndim != 3 or A.shape[0] != P.shape[0] or A.shape[2] != 7:
         raise ValueError(f"label_replay_policy: eef_poses must be (K, 7) and actions (K, H, 7), got "
                          f"{tuple(P.shape)} and {tuple(np.shape(actions))}")
@@ -407,10 +411,4 @@ def label_replay_policy(
         ang = 2.0 * jnp.arccos(jnp.clip(dot, 0.0, 1.0))
         return A[jnp.argmin(dp + rot_weight_m * ang, axis=1)]
 
-    def policy_fn(images, key):
-        del images, key
-        if simulator.last_poses is None:
-            raise RuntimeError("label_replay_policy: the simulator has not rendered any pose yet")
-        return nearest(jnp.asarray(simulator.last_poses, jnp.float32))
-
-    return policy_fn
+    return _from_rendered_poses(simulator, nearest, "label_replay_policy")
