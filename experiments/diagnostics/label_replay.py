@@ -73,7 +73,8 @@ def replay(overrides: list[str], labels: list[str], n_starts: int | None = None,
     cfg = dataclasses.replace(cfg, eval=ev)
     augs = {spec: _augment(overrides, spec) for spec in labels}  # every entry checked before the long work
     out: dict = {"config": {"overrides": overrides, "n_starts": ev.n_starts, "rot_weight_m": rot_weight_m,
-                            "task": cfg.task.name, "atg": {k: getattr(cfg.atg, k) for k in ATG_KEYS}},
+                            "task": cfg.task.name, "seed": cfg.seed,
+                            "atg": {k: getattr(cfg.atg, k) for k in ATG_KEYS}},
                  "labels": {}}
     with tempfile.TemporaryDirectory() as tmp:
         pipe = Pipeline(cfg, RunDir(Path(tmp) / "run"), log=lambda _: None)
@@ -106,6 +107,15 @@ ATG_KEYS = ("approach_m", "approach_cone_deg", "approach_rot_deg")
 AUGMENT_KEYS = ("gripper_radius", "close_radius", "densify_radius", "densify_step")
 
 
+def _seed(out: dict) -> int:
+    """The master seed of one replay (files written before it was recorded: from the overrides)."""
+    c = out["config"]
+    if "seed" in c:
+        return int(c["seed"])
+    given = [o.split("=", 1)[1] for o in c["overrides"] if o.startswith("seed=")]
+    return int(given[-1]) if given else 0
+
+
 def _lead(out: dict) -> tuple[str, str]:
     """(task, the approach options in effect) of one replay, for a table's leading cells."""
     c = out["config"]
@@ -113,6 +123,9 @@ def _lead(out: dict) -> tuple[str, str]:
     atg = f"cone {a['approach_cone_deg']:g}°" + (f", turn {a['approach_rot_deg']:g}°" if a["approach_rot_deg"] else "")
     if a["approach_m"] != 0.03:  # the default approach length
         atg += f", approach {100 * a['approach_m']:g} cm"
+    n = out.get("atg", {}).get("num_trajectories", 200)
+    if n != 200:  # the paper preset's count
+        atg += f", {n} trajectories"
     if c.get("rot_weight_m", 0.02) != 0.02:  # the replay's own setting, not the dataset's
         atg += f" (replay: {100 * c['rot_weight_m']:g} cm/rad)"
     return c["task"], atg
@@ -137,37 +150,80 @@ def markdown(outs: list[dict]) -> str:
         for r in out["labels"].values():
             onset = r["label_onset_m"]["median"]
             for w, s in r["stops"].items():
-                rows.append(([task, atg, _labels(r), f"{100 * onset:.2f}" if onset is not None else "–", w], s))
-    return stop_table(rows, first=("task", "ATG", "labels", "onset (cm)", "starts"))
+                rows.append(([task, atg, _labels(r), str(_seed(out)),
+                              f"{100 * onset:.2f}" if onset is not None else "–", w], s))
+    return stop_table(rows, first=("task", "ATG", "labels", "seed", "onset (cm)", "starts"))
 
 
 ISSUE_TASKS = ("mug", "drill", "fryer")  # issue 15's three tasks
 
 
-def summary(outs: list[dict]) -> str:
-    """Per (ATG options, labelling): the 1 cm success on each task ("–" where not run), its mean
-    over issue 15's three tasks where all three ran, and over every task where all ran."""
-    from opgen_jax.report.tables import markdown_table
-
+def _cells(outs: list[dict]) -> dict:
+    """{(ATG options, labelling): {task: {seed: (Narrow %, Omni %)}}}; a later file of the same
+    seed replaces an earlier one (they are the same replay)."""
     cells: dict = {}
     for out in outs:
         task, atg = _lead(out)
         for r in out["labels"].values():
-            cells.setdefault((atg, _labels(r)), {})[task] = (100 * r["stops"]["narrow"]["within"],
-                                                             100 * r["stops"]["omni"]["within"])
+            cells.setdefault((atg, _labels(r)), {}).setdefault(task, {})[_seed(out)] = (
+                100 * r["stops"]["narrow"]["within"], 100 * r["stops"]["omni"]["within"])
+    return cells
+
+
+def _tasks(cells: dict) -> list[str]:
     tasks = [t for t in ISSUE_TASKS if any(t in per for per in cells.values())]
-    tasks += sorted({t for per in cells.values() for t in per} - set(tasks))
+    return tasks + sorted({t for per in cells.values() for t in per} - set(tasks))
+
+
+def _seed_mean(by_seed: dict) -> tuple[float, float]:
+    vals = list(by_seed.values())
+    return sum(v[0] for v in vals) / len(vals), sum(v[1] for v in vals) / len(vals)
+
+
+def summary(outs: list[dict]) -> str:
+    """Per (ATG options, labelling): the 1 cm success on each task ("–" where not run; the mean
+    over seeds where several ran, their number in brackets), its mean over issue 15's three tasks
+    where all three ran, and over every task where all ran."""
+    from opgen_jax.report.tables import markdown_table
+
+    cells = _cells(outs)
+    tasks = _tasks(cells)
+
+    def cell(by_seed):
+        n, o = _seed_mean(by_seed)
+        return f"{n:.0f} / {o:.0f}" + (f" ({len(by_seed)})" if len(by_seed) > 1 else "")
 
     def mean(per, names):
         if not names or any(t not in per for t in names):
             return "–"
-        return f"{sum(per[t][0] for t in names) / len(names):.1f} / {sum(per[t][1] for t in names) / len(names):.1f}"
+        m = [_seed_mean(per[t]) for t in names]
+        return f"{sum(v[0] for v in m) / len(m):.1f} / {sum(v[1] for v in m) / len(m):.1f}"
 
-    rows = [[atg, spec, *(f"{per[t][0]:.0f} / {per[t][1]:.0f}" if t in per else "–" for t in tasks),
+    rows = [[atg, spec, *(cell(per[t]) if t in per else "–" for t in tasks),
              mean(per, list(ISSUE_TASKS) if set(ISSUE_TASKS) <= set(tasks) else []), mean(per, tasks)]
             for (atg, spec), per in cells.items()]
     return markdown_table(("ATG", "labels", *(f"{t} (N / O %)" for t in tasks), "mean: mug, drill, fryer",
                            f"mean: all {len(tasks)}"), rows, align="ll" + "r" * (len(tasks) + 2))
+
+
+def seed_spread(outs: list[dict]) -> str:
+    """Where a task ran under several seeds (each seed plans other trajectories from another demo):
+    every seed's 1 cm success, and the range over seeds. Empty when every cell has one seed."""
+    from opgen_jax.report.tables import markdown_table
+
+    rows = []
+    for (atg, spec), per in _cells(outs).items():
+        for task in _tasks({0: per}):
+            by_seed = per.get(task, {})
+            if len(by_seed) < 2:
+                continue
+            n, o = _seed_mean(by_seed)
+            ns, os_ = [v[0] for v in by_seed.values()], [v[1] for v in by_seed.values()]
+            rows.append([task, atg, spec, " · ".join(f"{s}: {v[0]:.0f} / {v[1]:.0f}" for s, v in sorted(by_seed.items())),
+                         f"{n:.1f} / {o:.1f}", f"{min(ns):.0f}–{max(ns):.0f} / {min(os_):.0f}–{max(os_):.0f}"])
+    if not rows:
+        return ""
+    return markdown_table(("task", "ATG", "labels", "per seed (N / O %)", "mean", "range"), rows, align="lllllr")
 
 
 def main(argv=None) -> int:
@@ -195,6 +251,9 @@ def main(argv=None) -> int:
         print(f"error: {e}")
         return 2
     table = markdown(outs) + "\n\n" + summary(outs)
+    spread = seed_spread(outs)
+    if spread:
+        table += "\n\n" + spread
     print(table)
     if args.json and not args.from_json:
         Path(args.json).write_text(json.dumps(outs[0], indent=1))

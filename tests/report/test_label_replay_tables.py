@@ -1,0 +1,52 @@
+"""The tables of experiments/diagnostics/label_replay.py: seeds averaged per task, never mixed up."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[2] / "experiments" / "diagnostics" / "label_replay.py"
+
+
+@pytest.fixture(scope="module")
+def lr():
+    spec = importlib.util.spec_from_file_location("label_replay", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _out(task, narrow, omni, seed=None, overrides_seed=None, cone=30.0, n_traj=200):
+    config = {"overrides": ["preset=paper", f"task={task}"] + ([f"seed={overrides_seed}"] if overrides_seed is not None else []),
+              "task": task, "rot_weight_m": 0.02,
+              "atg": {"approach_m": 0.03, "approach_cone_deg": cone, "approach_rot_deg": 0.0}}
+    if seed is not None:
+        config["seed"] = seed
+    aug = {"gripper_radius": 0.01, "close_radius": 0.007, "densify_radius": 0.0, "densify_step": 0.001}
+    return {"config": config, "atg": {"num_trajectories": n_traj},
+            "labels": {"default": {"augment": aug, "stops": {"narrow": {"within": narrow}, "omni": {"within": omni}}}}}
+
+
+def test_seeds_are_averaged_within_a_task_and_listed(lr):
+    outs = [_out("mug", 0.80, 0.60),  # an old file: no seed recorded, none given -> seed 0
+            _out("mug", 0.90, 0.70, overrides_seed=1),  # an old file with seed=1 among its overrides
+            _out("mug", 0.90, 0.70, overrides_seed=1),  # the same replay again: not counted twice
+            _out("mug", 0.70, 0.80, seed=2),
+            _out("drill", 0.50, 0.40, seed=0)]
+    assert [lr._seed(o) for o in outs] == [0, 1, 1, 2, 0]
+    table = lr.summary(outs)
+    row = next(line for line in table.splitlines() if line.startswith("| cone 30°"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[2] == "80 / 70 (3)"  # mug: (80 + 90 + 70) / 3, (60 + 70 + 80) / 3 over three seeds
+    assert cells[3] == "50 / 40"  # drill: one seed, no count
+    spread = lr.seed_spread(outs)
+    assert "0: 80 / 60 · 1: 90 / 70 · 2: 70 / 80" in spread and "70–90 / 60–80" in spread
+    assert "drill" not in spread  # one seed only: no spread row
+
+
+def test_other_trajectory_counts_and_cones_are_other_rows(lr):
+    outs = [_out("mug", 0.8, 0.6, seed=0), _out("mug", 0.6, 0.5, seed=0, n_traj=400),
+            _out("mug", 0.5, 0.4, seed=0, cone=0.0)]
+    rows = [line for line in lr.summary(outs).splitlines() if line.startswith("| cone")]
+    assert [r.split("|")[1].strip() for r in rows] == ["cone 30°", "cone 30°, 400 trajectories", "cone 0°"]
+    assert lr.seed_spread(outs) == ""
