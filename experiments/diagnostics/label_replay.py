@@ -262,7 +262,8 @@ def main(argv=None) -> int:
     if args.png:
         from opgen_jax.report.stops import plot_stop_cdf
 
-        plot_stop_cdf({f"{', '.join(_lead(o))}, {_labels(r)}": r["results"]
+        seeded = len({_seed(o) for o in outs}) > 1  # then each curve says its seed
+        plot_stop_cdf({f"{', '.join(_lead(o))}{f', seed {_seed(o)}' if seeded else ''}, {_labels(r)}": r["results"]
                        for o in outs for r in o["labels"].values()}, args.png, max_cm=args.max_cm)
     return 0
 
