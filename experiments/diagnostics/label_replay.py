@@ -126,6 +126,10 @@ def _lead(out: dict) -> tuple[str, str]:
     n = out.get("atg", {}).get("num_trajectories", 200)
     if n != 200:  # the paper preset's count
         atg += f", {n} trajectories"
+    for o in c["overrides"]:  # any other ATG option the replay overrode, as given
+        k, _, v = o.partition("=")
+        if k.startswith("atg.") and k[4:] not in (*ATG_KEYS, "num_trajectories"):
+            atg += f", {k[4:]}={v}"
     if c.get("rot_weight_m", 0.02) != 0.02:  # the replay's own setting, not the dataset's
         atg += f" (replay: {100 * c['rot_weight_m']:g} cm/rad)"
     return c["task"], atg

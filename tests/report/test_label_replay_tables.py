@@ -16,8 +16,9 @@ def lr():
     return mod
 
 
-def _out(task, narrow, omni, seed=None, overrides_seed=None, cone=30.0, n_traj=200):
-    config = {"overrides": ["preset=paper", f"task={task}"] + ([f"seed={overrides_seed}"] if overrides_seed is not None else []),
+def _out(task, narrow, omni, seed=None, overrides_seed=None, cone=30.0, n_traj=200, extra=()):
+    config = {"overrides": ["preset=paper", f"task={task}", *extra]
+              + ([f"seed={overrides_seed}"] if overrides_seed is not None else []),
               "task": task, "rot_weight_m": 0.02,
               "atg": {"approach_m": 0.03, "approach_cone_deg": cone, "approach_rot_deg": 0.0}}
     if seed is not None:
@@ -46,7 +47,9 @@ def test_seeds_are_averaged_within_a_task_and_listed(lr):
 
 def test_other_trajectory_counts_and_cones_are_other_rows(lr):
     outs = [_out("mug", 0.8, 0.6, seed=0), _out("mug", 0.6, 0.5, seed=0, n_traj=400),
-            _out("mug", 0.5, 0.4, seed=0, cone=0.0)]
+            _out("mug", 0.5, 0.4, seed=0, cone=0.0),
+            _out("mug", 0.4, 0.3, seed=0, extra=["atg.vrf_perturb_deg=10", "atg.approach_cone_deg=30"])]
     rows = [line for line in lr.summary(outs).splitlines() if line.startswith("| cone")]
-    assert [r.split("|")[1].strip() for r in rows] == ["cone 30°", "cone 30°, 400 trajectories", "cone 0°"]
+    assert [r.split("|")[1].strip() for r in rows] == ["cone 30°", "cone 30°, 400 trajectories", "cone 0°",
+                                                       "cone 30°, vrf_perturb_deg=10"]
     assert lr.seed_spread(outs) == ""
