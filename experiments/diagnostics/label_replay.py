@@ -123,12 +123,11 @@ def _lead(out: dict) -> tuple[str, str]:
     atg = f"cone {a['approach_cone_deg']:g}°" + (f", turn {a['approach_rot_deg']:g}°" if a["approach_rot_deg"] else "")
     if a["approach_m"] != 0.03:  # the default approach length
         atg += f", approach {100 * a['approach_m']:g} cm"
-    n = out.get("atg", {}).get("num_trajectories", 200)
-    if n != 200:  # the paper preset's count
-        atg += f", {n} trajectories"
     for o in c["overrides"]:  # any other ATG option the replay overrode, as given
         k, _, v = o.partition("=")
-        if k.startswith("atg.") and k[4:] not in (*ATG_KEYS, "num_trajectories"):
+        if k == "atg.num_trajectories":  # the count asked for (the planned count may be a few less)
+            atg += "" if int(v) == 200 else f", {int(v)} trajectories"
+        elif k.startswith("atg.") and k[4:] not in ATG_KEYS:
             atg += f", {k[4:]}={v}"
     if c.get("rot_weight_m", 0.02) != 0.02:  # the replay's own setting, not the dataset's
         atg += f" (replay: {100 * c['rot_weight_m']:g} cm/rad)"

@@ -17,6 +17,7 @@ def lr():
 
 
 def _out(task, narrow, omni, seed=None, overrides_seed=None, cone=30.0, n_traj=200, extra=()):
+    extra = [*extra, *([f"atg.num_trajectories={n_traj}"] if n_traj != 200 else [])]
     config = {"overrides": ["preset=paper", f"task={task}", *extra]
               + ([f"seed={overrides_seed}"] if overrides_seed is not None else []),
               "task": task, "rot_weight_m": 0.02,
@@ -24,7 +25,8 @@ def _out(task, narrow, omni, seed=None, overrides_seed=None, cone=30.0, n_traj=2
     if seed is not None:
         config["seed"] = seed
     aug = {"gripper_radius": 0.01, "close_radius": 0.007, "densify_radius": 0.0, "densify_step": 0.001}
-    return {"config": config, "atg": {"num_trajectories": n_traj},
+    # the planned count: a few starts may be dropped, which is not another row
+    return {"config": config, "atg": {"num_trajectories": n_traj - 3},
             "labels": {"default": {"augment": aug, "stops": {"narrow": {"within": narrow}, "omni": {"within": omni}}}}}
 
 
