@@ -1,6 +1,7 @@
 """The tables of experiments/diagnostics/label_replay.py: seeds averaged per task, never mixed up."""
 
 import importlib.util
+import json
 from pathlib import Path
 
 import pytest
@@ -55,3 +56,36 @@ def test_other_trajectory_counts_and_cones_are_other_rows(lr):
     assert [r.split("|")[1].strip() for r in rows] == ["cone 30°", "cone 30°, 400 trajectories", "cone 0°",
                                                        "cone 30°, vrf_perturb_deg=10"]
     assert lr.seed_spread(outs) == ""
+
+
+def test_replay_failures_counts_the_starts_every_file_fails(tmp_path, capsys):
+    """replay_failures.py: the per-start failures across files, and the pooled azimuth bands cover
+    every start once."""
+    import numpy as np
+
+    spec = importlib.util.spec_from_file_location("replay_failures", SCRIPT.parent / "replay_failures.py")
+    rf = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rf)
+    n = 12
+    a = np.zeros(n, bool)
+    a[:6] = True
+    b = a.copy()
+    b[6:8] = True  # b closes two that a fails; starts 8-11 fail in both
+    files = []
+    for i, s in enumerate((a, b)):
+        out = _out("mug", s.mean(), s.mean(), seed=i)
+        out["labels"]["default"]["results"] = {"omni": {"per_rollout": {"success": s.tolist()}}}
+        files.append(tmp_path / f"r{i}.json")
+        files[-1].write_text(json.dumps(out))
+    assert rf.main([str(f) for f in files]) == 0
+    text = capsys.readouterr().out
+    assert "fail in every file: 4 starts" in text
+    assert "fail in all files but at most one: 6 starts; closed by each file: r0.json 0, r1.json 2" in text
+    az = text.split("success by azimuth")[1].split("success by elevation")[0]
+    assert sum(int(line.split("°")[1].split()[0]) for line in az.splitlines()[1:]) == n
+    # replays of two tasks are refused with one clear line
+    other = json.loads(files[0].read_text())
+    other["config"]["task"] = "drill"
+    files[1].write_text(json.dumps(other))
+    assert rf.main([str(f) for f in files]) == 2
+    assert "several tasks" in capsys.readouterr().out
