@@ -173,9 +173,10 @@ def _cells(outs: list[dict]) -> dict:
     return cells
 
 
-def _tasks(cells: dict) -> list[str]:
-    tasks = [t for t in ISSUE_TASKS if any(t in per for per in cells.values())]
-    return tasks + sorted({t for per in cells.values() for t in per} - set(tasks))
+def _tasks(names) -> list[str]:
+    """The task names in table order: issue 15's three first, then the rest alphabetically."""
+    names = set(names)
+    return [t for t in ISSUE_TASKS if t in names] + sorted(names - set(ISSUE_TASKS))
 
 
 def _seed_mean(by_seed: dict) -> tuple[float, float]:
@@ -190,7 +191,7 @@ def summary(outs: list[dict]) -> str:
     from opgen_jax.report.tables import markdown_table
 
     cells = _cells(outs)
-    tasks = _tasks(cells)
+    tasks = _tasks(t for per in cells.values() for t in per)
 
     def cell(by_seed):
         n, o = _seed_mean(by_seed)
@@ -216,8 +217,8 @@ def seed_spread(outs: list[dict]) -> str:
 
     rows = []
     for (atg, spec), per in _cells(outs).items():
-        for task in _tasks({0: per}):
-            by_seed = per.get(task, {})
+        for task in _tasks(per):
+            by_seed = per[task]
             if len(by_seed) < 2:
                 continue
             n, o = _seed_mean(by_seed)
