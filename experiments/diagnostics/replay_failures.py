@@ -28,7 +28,7 @@ def main(argv=None) -> int:
 
     from opgen_jax.compose import compose_config
     from opgen_jax.errors import OpgenError
-    from opgen_jax.evaluate.starts import eval_starts
+    from opgen_jax.evaluate.starts import eval_starts, start_azimuths_deg
     from opgen_jax.rundir import load_task
 
     outs = [json.loads(Path(f).read_text()) for f in args.files]
@@ -57,8 +57,9 @@ def main(argv=None) -> int:
     ev = cfg.eval
     starts = eval_starts(task, S.shape[1], args.which, ev.seed, half_width_deg=ev.narrow_half_width_deg,
                          perturb_deg=ev.start_perturb_deg)
-    rel = starts[:, 4:7]  # positions only: they do not depend on the camera calibration - np.asarray(task.object_center)
-    az = np.degrees(np.arctan2(rel[:, 1], rel[:, 0]))
+    # positions only, which do not depend on the camera calibration
+    az = start_azimuths_deg(starts, task.object_center)
+    rel = starts[:, 4:7] - np.asarray(task.object_center)
     el = np.degrees(np.arcsin(rel[:, 2] / np.linalg.norm(rel, axis=1)))
     for f, s in zip(args.files, S, strict=True):
         print(f"{Path(f).name}: {s.sum()}/{s.size} within 1 cm ({args.which})")

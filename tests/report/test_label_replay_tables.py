@@ -66,26 +66,37 @@ def test_replay_failures_counts_the_starts_every_file_fails(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("replay_failures", SCRIPT.parent / "replay_failures.py")
     rf = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(rf)
-    n = 12
+    n = 100
     a = np.zeros(n, bool)
-    a[:6] = True
+    a[:50] = True
     b = a.copy()
-    b[6:8] = True  # b closes two that a fails; starts 8-11 fail in both
+    b[50:52] = True  # b closes two that a fails; starts 52-99 fail in both
     files = []
     for i, s in enumerate((a, b)):
-        out = _out("mug", s.mean(), s.mean(), seed=i)
+        out = _out("drill", s.mean(), s.mean(), seed=i)  # drill: its centre is off the world's z axis
         out["labels"]["default"]["results"] = {"omni": {"per_rollout": {"success": s.tolist()}}}
         files.append(tmp_path / f"r{i}.json")
         files[-1].write_text(json.dumps(out))
     assert rf.main([str(f) for f in files]) == 0
     text = capsys.readouterr().out
-    assert "fail in every file: 4 starts" in text
-    assert "fail in all files but at most one: 6 starts; closed by each file: r0.json 0, r1.json 2" in text
+    assert "fail in every file: 48 starts" in text
+    assert "fail in all files but at most one: 50 starts; closed by each file: r0.json 0, r1.json 2" in text
     az = text.split("success by azimuth")[1].split("success by elevation")[0]
-    assert sum(int(line.split("°")[1].split()[0]) for line in az.splitlines()[1:]) == n
+    counts = {int(line.split("[")[1].split(",")[0]): int(line.split("°")[1].split()[0]) for line in az.splitlines()[1:]}
+    assert sum(counts.values()) == n
+    # the bands are azimuths about the task's object centre, as the evaluation's starts are drawn
+    from opgen_jax.compose import compose_config
+    from opgen_jax.evaluate.starts import eval_starts, start_azimuths_deg
+    from opgen_jax.rundir import load_task
+
+    cfg = compose_config(["task=drill"])
+    task = load_task(cfg)
+    ref = start_azimuths_deg(eval_starts(task, n, "omni", cfg.eval.seed, half_width_deg=cfg.eval.narrow_half_width_deg,
+                                         perturb_deg=cfg.eval.start_perturb_deg), task.object_center)
+    assert counts == {lo: int(((ref >= lo) & (ref < lo + 60)).sum()) for lo in counts}
     # replays of two tasks are refused with one clear line
     other = json.loads(files[0].read_text())
-    other["config"]["task"] = "drill"
+    other["config"]["task"] = "mug"
     files[1].write_text(json.dumps(other))
     assert rf.main([str(f) for f in files]) == 2
     assert "several tasks" in capsys.readouterr().out
