@@ -6,7 +6,8 @@
 # running tests/evaluate/test_physics*.py and tests/world with those three imports blocked (102
 # passed). Three parts of at most 56 MiB leave room for the working tree in a 64 MiB carry, so the
 # wheels take three calls instead of four. Usage, from the project root:
-#   bash experiments/gpu/trim-wheels.sh
+#   bash experiments/gpu/trim-wheels.sh            # PART=44M for four smaller parts, when the working
+#                                                  # tree has grown past ~8 MiB (the carry is 64 MiB in all)
 # then carry .dev/w1, .dev/w2, .dev/w3 one per call, in order (install.sh is in the last one).
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
@@ -18,7 +19,7 @@ install=$(ls .dev/w*/install.sh)
 cp "$install" "$tmp/install.sh"
 rm -f "$tmp"/whl/mujoco_studio-*.whl "$tmp"/whl/glfw-*.whl "$tmp"/whl/pyopengl-*.whl
 (cd "$tmp/whl" && tar cf ../wheels.tar ./*.whl)
-(cd "$tmp" && sha256sum wheels.tar | cut -d' ' -f1 > wheels.sha256 && split -b 56M wheels.tar part.)
+(cd "$tmp" && sha256sum wheels.tar | cut -d' ' -f1 > wheels.sha256 && split -b "${PART:-56M}" wheels.tar part.)
 rm -rf .dev/w*
 n=0
 for p in "$tmp"/part.*; do n=$((n + 1)); mkdir -p ".dev/w$n"; mv "$p" ".dev/w$n/"; done
