@@ -213,8 +213,9 @@ class Pipeline:
                                 gripper=np.asarray(demo.gripper[sl], np.float32)),
                     workspace=self.task.workspace, bottleneck_threshold=float(demo.bottleneck_threshold))
 
-    def plan_trajectories(self, demo, ptask):
-        """The ATG stage's planning on `ptask`'s mesh (`planning_task`): `(Trajectories, stats)`."""
+    def plan_trajectories(self, demo, ptask, start_center=None):
+        """The ATG stage's planning on `ptask`'s mesh (`planning_task`): `(Trajectories, stats)`.
+        `start_center` moves the start shell off `ptask.object_center` (a diagnostic's option)."""
         from opgen_jax.atg import generate_trajectories
         from opgen_jax.collision import WarpMesh, bake_sdf
 
@@ -222,7 +223,7 @@ class Pipeline:
                        device=self.device, sign=self.cfg.sdf.sign)
         handle = WarpMesh(ptask.mesh, device=self.device, sign=self.cfg.sdf.sign)
         return generate_trajectories(_key(self.cfg, "atg"), ptask, sdf, handle, self.atg_cfg(), demo.T_eef_cam,
-                                     intrinsics=demo.intrinsics)
+                                     intrinsics=demo.intrinsics, start_center=start_center)
 
     def _atg(self) -> None:
         from opgen_jax.report.plots import plot_trajectories_3d

@@ -42,19 +42,38 @@ def _augment(overrides: list[str], spec: str):
     return compose_config([*overrides, *items]).augment
 
 
-def trajectories(pipe):
+CENTRES = ("estimate", "true", "true-starts", "true-refocus")
+
+
+def trajectories(pipe, centre: str = "estimate"):
     """The ATG trajectories of the pipeline's config planned on the task's true mesh:
-    (poses (K, 7), episode ends, stats)."""
+    (poses (K, 7), episode ends, stats).
+
+    `centre` is the object centre they use: "estimate" (the method's, from the demo's masks),
+    "true" (the task's bounding-box centre, which the evaluation's starts face), "true-starts"
+    (the start shell about the true centre and the starts facing it, the re-focus on the
+    estimate) or "true-refocus" (the other way round). All but the first read the truth: they
+    measure what the estimate's error costs, and are no method's."""
+    import dataclasses
+
     import numpy as np
 
+    if centre not in CENTRES:
+        raise ValueError(f"centre must be one of {CENTRES}, got {centre!r}")
     demo = pipe.demo()
-    trajs, stats = pipe.plan_trajectories(demo, pipe.planning_task(demo, mesh=pipe.task.mesh))
+    ptask = pipe.planning_task(demo, mesh=pipe.task.mesh)
+    true, est = np.asarray(pipe.task.object_center, np.float64), ptask.object_center
+    if centre in ("true", "true-refocus"):
+        ptask = dataclasses.replace(ptask, object_center=true)
+    start = {"true-starts": true, "true-refocus": est}.get(centre)
+    trajs, stats = pipe.plan_trajectories(demo, ptask, start_center=start)
     return np.asarray(trajs.poses, np.float64), np.asarray(trajs.episode_ends, np.int64), stats
 
 
 def replay(overrides: list[str], labels: list[str], n_starts: int | None = None, rot_weight_m: float = 0.02,
-           log=print) -> dict:
-    """Rollouts of the label-replay policy for each labelling; returns `{"config", "labels": {spec: ...}}`."""
+           log=print, centre: str = "estimate") -> dict:
+    """Rollouts of the label-replay policy for each labelling; returns `{"config", "labels": {spec: ...}}`.
+    `centre`: the object centre the trajectories use (`trajectories`)."""
     import jax
     import numpy as np
 
@@ -73,14 +92,14 @@ def replay(overrides: list[str], labels: list[str], n_starts: int | None = None,
     cfg = dataclasses.replace(cfg, eval=ev)
     augs = {spec: _augment(overrides, spec) for spec in labels}  # every entry checked before the long work
     out: dict = {"config": {"overrides": overrides, "n_starts": ev.n_starts, "rot_weight_m": rot_weight_m,
-                            "task": cfg.task.name, "seed": cfg.seed,
+                            "task": cfg.task.name, "seed": cfg.seed, "centre": centre,
                             "atg": {k: getattr(cfg.atg, k) for k in ATG_KEYS}},
                  "labels": {}}
     with tempfile.TemporaryDirectory() as tmp:
         pipe = Pipeline(cfg, RunDir(Path(tmp) / "run"), log=lambda _: None)
         demo = pipe.demo()
         t0 = time.perf_counter()
-        poses, ends, stats = trajectories(pipe)
+        poses, ends, stats = trajectories(pipe, centre)
         log(f"[replay] {len(ends)} trajectories, {len(poses)} poses on the true mesh "
             f"({time.perf_counter() - t0:.0f} s)")
         out["atg"] = {"num_trajectories": int(len(ends)), "num_points": int(len(poses)),
@@ -129,6 +148,8 @@ def _lead(out: dict) -> tuple[str, str]:
             atg += "" if int(v) == 200 else f", {int(v)} trajectories"
         elif k.startswith("atg.") and k[4:] not in ATG_KEYS:
             atg += f", {k[4:]}={v}"
+    if c.get("centre", "estimate") != "estimate":  # a diagnostic's centre, which reads the truth
+        atg += f", centre: {c['centre']}"
     if c.get("rot_weight_m", 0.02) != 0.02:  # the replay's own setting, not the dataset's
         atg += f" (replay: {100 * c['rot_weight_m']:g} cm/rad)"
     return c["task"], atg
@@ -237,6 +258,9 @@ def main(argv=None) -> int:
                     help="labellings: 'default' or space-separated augment.<key>=<value> overrides")
     ap.add_argument("--starts", type=int, default=None, help="starts per set (default eval.n_starts)")
     ap.add_argument("--rot-weight", type=float, default=0.02, help="m per rad in the nearest-pose distance")
+    ap.add_argument("--centre", choices=CENTRES, default="estimate",
+                    help="the object centre of the trajectories: the method's estimate (default), or the truth "
+                         "for all, for the starts only, or for the re-focus only (what the estimate's error costs)")
     ap.add_argument("--json", help="write every result here")
     ap.add_argument("--md", help="write the stops table here")
     ap.add_argument("--png", help="the share closed within x cm, per labelling (report.stops.plot_stop_cdf)")
@@ -250,7 +274,7 @@ def main(argv=None) -> int:
         if args.from_json:
             outs = [json.loads(Path(f).read_text()) for f in args.from_json]
         else:
-            outs = [replay(args.overrides, args.labels, args.starts, args.rot_weight)]
+            outs = [replay(args.overrides, args.labels, args.starts, args.rot_weight, centre=args.centre)]
     except (OpgenError, OSError, json.JSONDecodeError) as e:
         print(f"error: {e}")
         return 2

@@ -108,6 +108,7 @@ def generate_trajectories(
     *,
     spheres: EEFSpheres | None = None,
     intrinsics: Intrinsics | None = None,
+    start_center=None,
 ) -> tuple[Trajectories, dict]:
     """Anchored trajectory generation for one task and variant.
 
@@ -122,6 +123,8 @@ def generate_trajectories(
       spheres: EEF collision model, default `eef_spheres()`.
       intrinsics: the wrist camera's intrinsics for the in-view statistics, default a 70 degree,
         64 x 64 pinhole (the built-in demonstrations').
+      start_center: `(3,)` centre of the start shell, which the starts also face; default
+        `task.object_center`, the re-focus target (a diagnostic moves one without the other).
 
     Returns:
       The trajectories and stats: num_trajectories, num_points, collision_fraction (points with a
@@ -180,8 +183,9 @@ def generate_trajectories(
     k_start, k_plan, k_curve = jax.random.split(key, 3)
     starts = sample_starts(
         k_start,
-        task,
+        task if start_center is None else task.workspace,
         n,
+        object_center=None if start_center is None else np.asarray(start_center, np.float64),
         azimuth_range_deg=cfg.azimuth_range_deg,
         radius=cfg.radius,
         elevation_deg=cfg.elevation_deg,

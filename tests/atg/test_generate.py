@@ -11,7 +11,7 @@ import pytest
 from opgen_jax.atg import ATGConfig, generate_trajectories
 from opgen_jax.collision import WarpMesh, bake_sdf, eef_sphere_centres, eef_spheres
 from opgen_jax.geometry import optical_axis_distance
-from opgen_jax.world.task import default_T_eef_cam
+from opgen_jax.world.task import Workspace, default_T_eef_cam
 
 from .scene import CENTRE, box_task
 
@@ -193,3 +193,27 @@ def test_coned_and_turned_approaches_end_on_the_bottleneck_from_their_own_pre_gr
     dirs = np.asarray(dirs)
     assert np.degrees(np.arccos(np.clip(dirs @ dirs.T, -1, 1))).max() > 3.0  # not one line
     assert len(traj.poses) == cfg.num_points
+
+
+def test_start_center_moves_the_starts_not_the_refocus(scene, runs):
+    """`start_center` (a diagnostic's option): the start shell lies about it and the starts face it,
+    while the anchors still re-focus on the task's centre; the default is the task's centre."""
+    task, handle, sdf = scene
+    moved = CENTRE + np.array([0.08, 0.0, 0.0])
+    traj, _ = generate_trajectories(jax.random.key(0), task, sdf, handle, CFG, start_center=moved)
+    ref, _ = runs["op"]
+    lever = np.linalg.norm(default_T_eef_cam()[4:])
+    bound = np.sin(np.deg2rad(CFG.start_perturb_deg))
+
+    def axis_miss(poses, c):
+        r = np.linalg.norm(poses[:, 4:] - c, axis=-1) + lever
+        return np.asarray(optical_axis_distance(jaxlie.SE3(jnp.asarray(poses)) @ T_EC, jnp.asarray(c))) / r
+
+    for t, c in ((traj, moved), (ref, CENTRE)):
+        d = np.linalg.norm(t.starts[:, 4:] - c, axis=-1)
+        assert np.all((d >= Workspace().radius[0] - 1e-5) & (d <= Workspace().radius[1] + 1e-5))
+        assert np.all(axis_miss(t.starts, c) <= bound + 1e-4)
+    # the moved starts do not face the task's centre (8 cm off, sideways, at ~35 cm: ~13 deg)
+    assert np.median(axis_miss(traj.starts, CENTRE)) > bound
+    A = traj.anchors.reshape(-1, 7)
+    assert np.all(axis_miss(A, CENTRE) <= np.sin(np.deg2rad(CFG.vrf_perturb_deg)) + 1e-4)
