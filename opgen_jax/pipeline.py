@@ -202,13 +202,17 @@ class Pipeline:
 
     def planning_task(self, demo, mesh=None):
         """The task as the method knows it: the generated mesh, the demo's bottleneck, skill phase
-        and estimated centre, and the task's specification (kind, start workspace); nothing of
+        and estimated centre (the true one with `atg.centre=truth`, which only a method reading the
+        true object may set), and the task's specification (kind, start workspace); nothing else of
         the true object. `mesh` replaces the generated mesh (a diagnostic's: e.g. the true one)."""
         from opgen_jax.world.task import Skill, Task
 
         sl = demo.skill_slice
+        # atg.centre=truth: the true centre, for the methods that read the true object only (validated)
+        centre = (np.asarray(self.task.object_center, np.float64) if self.cfg.atg.centre == "truth"
+                  else self.object_center())
         return Task(name=self.task.name, kind=self.task.kind, mesh=self.mesh() if mesh is None else mesh,
-                    object_center=self.object_center(), bottleneck=np.asarray(demo.bottleneck_pose, np.float64),
+                    object_center=centre, bottleneck=np.asarray(demo.bottleneck_pose, np.float64),
                     skill=Skill(eef_poses=np.asarray(demo.eef_poses[sl], np.float64),
                                 gripper=np.asarray(demo.gripper[sl], np.float32)),
                     workspace=self.task.workspace, bottleneck_threshold=float(demo.bottleneck_threshold))

@@ -337,6 +337,15 @@ def validate_config(cfg, command: str | None = None) -> None:
     _choice("method", cfg.method, list(method_names()))
     _choice("task", cfg.task.name, [*TASK_NAMES, "custom"])
     _choice("atg.variant", cfg.atg.variant, list(VARIANTS))
+    _choice("atg.centre", cfg.atg.centre, ["estimate", "truth"])
+    if cfg.atg.centre == "truth":
+        from opgen_jax.generation.stage import READS_TRUTH
+
+        if cfg.method_spec.generator not in READS_TRUTH:
+            raise ConfigError(f"atg.centre=truth reads the true object's centre, which method={cfg.method} "
+                              f"(generator {cfg.method_spec.generator}) does not have; only methods whose generator "
+                              f"reads the true object ({', '.join(READS_TRUTH)}: method=ub, or generator=oracle) "
+                              "may set it; leave atg.centre=estimate")
     _choice("generator.generator", cfg.generator.generator, list(generator_names()))
     _choice("augment.renderer", cfg.augment.renderer, list(AUGMENT_RENDERERS),
             wording="unknown {key} {value!r}")  # the pipeline's own wording, kept

@@ -8,6 +8,7 @@ from opgen_jax.methods import generator_name
 
 
 @pytest.mark.parametrize("rung, method, generator, jitter, texture", [
+    ("ub_truth", "ub", "scan", 0.0, False),
     ("ub", "ub", "scan", 0.0, False),
     ("oracle", "op_gen", "oracle", 0.0, False),
     ("hull", "op_gen", "hull", 0.0, False),
@@ -20,6 +21,7 @@ def test_each_rung_composes_its_method(rung, method, generator, jitter, texture)
     assert cfg.method == method
     assert generator_name(cfg) == generator
     assert cfg.policy.colour_jitter == jitter
+    assert cfg.atg.centre == ("truth" if rung == "ub_truth" else "estimate")  # only ub_truth reads the true centre
     assert cfg.generator.hull.view_texture is texture
     assert cfg.generator.hull.view_silhouette is texture  # hull_tex's outline from the input masks
     # hull_tex renders its dataset with the generator; the smoke preset's mesh renderer elsewhere

@@ -68,6 +68,12 @@ class ATGConfig:
       arm_iters: damped-least-squares IK steps per waypoint (warm-started from the previous one).
       arm_start_iters: IK steps for the start configuration (from Franka's ready pose).
       arm_damping: damping of the IK (rad-scale; larger moves the joints less per step).
+      centre: the object centre the trajectories use (start shell, start look-at, re-focus target):
+        "estimate" (the default, every method's: from the demo's masks, `generation.centre`) or
+        "truth" (the task's bounding-box centre, which the evaluation's starts face). "truth" reads
+        the true object, so only the methods whose generator does (`generation.stage.READS_TRUTH`:
+        `ub`, and `op_gen generator=oracle`) may set it; it measures what the estimate's error
+        costs (docs/stops.md, "The object centre").
     """
 
     variant: str = "op"
@@ -104,10 +110,13 @@ class ATGConfig:
     arm_iters: int = 6
     arm_start_iters: int = 100
     arm_damping: float = 0.05
+    centre: str = "estimate"
 
     def cache_key_part(self) -> dict:
         """The fields that make the ATG stage's cache key (`rundir.config_key` of this dict equals
-        that of the config itself). The approach options are left out while they are 0, so a run
-        folder made before they existed keeps its key: its trajectories are what 0 makes."""
+        that of the config itself). The approach options are left out while they are 0, and the
+        centre while it is the estimate, so a run folder made before they existed keeps its key:
+        its trajectories are what those values make."""
         off = {f for f in ("approach_cone_deg", "approach_rot_deg") if getattr(self, f) == 0}
+        off |= {"centre"} if self.centre == "estimate" else set()
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in off}

@@ -142,7 +142,7 @@ def generate_trajectories(
     variant = cfg.variant
     # The variant acts through `spec` and `ctx`; dropping its name from the static config lets
     # variants with equal planners share compiled code.
-    cfg = dataclasses.replace(cfg, variant="")
+    cfg = dataclasses.replace(cfg, variant="", centre="estimate")  # the centre is `task.object_center`'s
     if cfg.num_points < 2 * cfg.num_trajectories:
         raise ConfigError(
             f"atg.num_points ({cfg.num_points}) must be at least 2 * atg.num_trajectories "

@@ -60,3 +60,34 @@ def test_only_depth_generators_get_depth():
     cfg = GenerationConfig(generator="hull", n_queries=4)
     cfg.hull.use_depth = True  # the documented RGB-D option
     assert generation_inputs(demo, cfg)[1].depth is not None
+
+
+def test_atg_centre_truth_is_for_truth_reading_methods_only(tmp_path):
+    """`atg.centre=truth`: the planning task's centre is the task's true one, for `ub` (and the
+    oracle generator) only; the default is the demo's estimate; every other method is refused;
+    the default leaves the ATG stage's cache key as it was."""
+    from opgen_jax.compose import compose_config
+    from opgen_jax.errors import ConfigError
+    from opgen_jax.pipeline import Pipeline
+    from opgen_jax.rundir import RunDir
+    from opgen_jax.validate import validate_config
+
+    def planned_centre(overrides, name):
+        cfg = compose_config(["preset=smoke", "device=cpu", *overrides])
+        validate_config(cfg)
+        pipe = Pipeline(cfg, RunDir(tmp_path / name), log=lambda _: None)
+        demo = pipe.demo()
+        return pipe.planning_task(demo, mesh=pipe.task.mesh).object_center, pipe
+
+    truth, pipe = planned_centre(["method=ub", "atg.centre=truth"], "ub_truth")
+    est, pipe_est = planned_centre(["method=ub"], "ub")
+    np.testing.assert_array_equal(truth, pipe.task.object_center)
+    np.testing.assert_array_equal(est, pipe_est.object_center())
+    assert np.linalg.norm(est - truth) > 1e-3  # the estimate is not the truth (mug: ~2 cm)
+    assert pipe.keys["atg"] != pipe_est.keys["atg"]
+    assert "centre" not in compose_config(["preset=smoke"]).atg.cache_key_part()
+    for bad in (["atg.centre=truth"], ["method=spartn", "atg.centre=truth"]):
+        with pytest.raises(ConfigError, match="reads the true object"):
+            validate_config(compose_config(["preset=smoke", *bad]))
+    with pytest.raises(ConfigError, match="atg.centre"):
+        validate_config(compose_config(["preset=smoke", "method=ub", "atg.centre=middle"]))
