@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Re-packs the wheel parts under .dev/w1..wN (the GPU machine's missing wheels, a tar split into
-# parts small enough to carry one per call, the last part holding install.sh) into three parts,
+# parts small enough to carry one per call, the last part holding install.sh) into parts of PART
+# (default 56M: three parts),
 # without the wheels that only MuJoCo's viewer uses (mujoco-studio, glfw, pyopengl: ~11 MB).
 # The project's MuJoCo use (models, mj_step, mujoco.rollout, mjx) imports none of them: checked by
 # running tests/evaluate/test_physics*.py and tests/world with those three imports blocked (102
-# passed). Three parts of at most 56 MiB leave room for the working tree in a 64 MiB carry, so the
-# wheels take three calls instead of four. Usage, from the project root:
-#   bash experiments/gpu/trim-wheels.sh            # PART=44M for four smaller parts, when the working
-#                                                  # tree has grown past ~8 MiB (the carry is 64 MiB in all)
-# then carry .dev/w1, .dev/w2, .dev/w3 one per call, in order (install.sh is in the last one).
+# passed). A part and the working tree must fit one 64 MiB carry. Usage, from the project root:
+#   PART=44M bash experiments/gpu/trim-wheels.sh
+# then carry .dev/w1, .dev/w2, ... one per call, in order (install.sh is in the last one). Since
+# 2026-12-21 the working tree is ~7.5 MiB, so a 56 MiB part no longer fits: use PART=44M (four parts).
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
 ls .dev/w*/part.* > /dev/null
