@@ -14,7 +14,8 @@ edge?). Each `--labels` entry is one labelling (a space-separated list of `augme
 or `default`), applied to the same trajectories.
 
 The trajectories are the ATG stage's for the config's method and variant, planned on the task's
-TRUE mesh (with the object centre estimated from the demo, as the method has it): the diagnostic
+TRUE mesh (with the object centre estimated from the demo, as the method has it; `--centre`
+puts the truth in its place, docs/stops.md "The object centre"): the diagnostic
 reads the true object, so that no generator's geometry enters the measurement. The starts, the
 success rule (close within 1 cm) and the collision test are the evaluation's (`eval.*`, the GT
 renderer; the physics check is off: only the close command's distance is measured).

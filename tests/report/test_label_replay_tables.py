@@ -100,3 +100,14 @@ def test_replay_failures_counts_the_starts_every_file_fails(tmp_path, capsys):
     files[1].write_text(json.dumps(other))
     assert rf.main([str(f) for f in files]) == 2
     assert "several tasks" in capsys.readouterr().out
+
+
+def test_a_diagnostic_centre_is_its_own_row(lr):
+    true = _out("drill", 0.9, 0.9, seed=0)
+    true["config"]["centre"] = "true"
+    est = _out("drill", 0.8, 0.5, seed=0)
+    est["config"]["centre"] = "estimate"  # the same row as a file written before the key existed
+    rows = [line for line in lr.summary([_out("drill", 0.8, 0.5, seed=1), est, true]).splitlines()
+            if line.startswith("| cone")]
+    assert [[c.strip() for c in r.strip("|").split("|")][:3] for r in rows] == [
+        ["cone 30°", "close < 0.7 cm", "80 / 50 (2)"], ["cone 30°, centre: true", "close < 0.7 cm", "90 / 90"]]
