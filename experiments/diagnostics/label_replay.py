@@ -63,9 +63,8 @@ def trajectories(pipe, centre: str = "estimate"):
         raise ValueError(f"centre must be one of {CENTRES}, got {centre!r}")
     demo = pipe.demo()
     ptask = pipe.planning_task(demo, mesh=pipe.task.mesh)
-    true, est = np.asarray(pipe.task.object_center, np.float64), ptask.object_center
-    if centre in ("true", "true-refocus"):
-        ptask = dataclasses.replace(ptask, object_center=true)
+    true, est = np.asarray(pipe.task.object_center, np.float64), pipe.object_center()
+    ptask = dataclasses.replace(ptask, object_center=true if centre in ("true", "true-refocus") else est)
     start = {"true-starts": true, "true-refocus": est}.get(centre)
     trajs, stats = pipe.plan_trajectories(demo, ptask, start_center=start)
     return np.asarray(trajs.poses, np.float64), np.asarray(trajs.episode_ends, np.int64), stats
