@@ -5,6 +5,7 @@ the task's bounding-box centre: rays through each mask's centroid (the project's
     python experiments/results/2026-12-21_cpu_label_replay_centre/centre_estimates.py [task ...]
 """
 
+import dataclasses
 import sys
 import tempfile
 from pathlib import Path
@@ -13,27 +14,21 @@ import numpy as np
 
 from opgen_jax.compose import compose_config
 from opgen_jax.generation.centre import demo_object_center
-from opgen_jax.generation.protocol import cam_to_world
 from opgen_jax.pipeline import Pipeline
 from opgen_jax.rundir import RunDir
 
 
-def box_centre_estimate(demo, min_mask_fraction=0.005):
-    """As `demo_object_center`, with each ray through the mask's box centre instead of its centroid."""
-    last = int(demo.bottleneck_index) if demo.bottleneck_index > 0 else demo.num_frames - 1
-    masks = np.asarray(demo.masks[: last + 1], bool)
-    keep = masks.reshape(len(masks), -1).mean(axis=1) >= min_mask_fraction
-    T = cam_to_world(np.asarray(demo.cam_poses[: last + 1], np.float32)[keep])
-    K = demo.intrinsics
-    P, b = np.zeros((3, 3)), np.zeros(3)
-    for m, Ti in zip(masks[keep], T, strict=True):
-        v, u = np.nonzero(m)
-        d = Ti[:3, :3] @ np.array([((u.min() + u.max()) / 2 + 0.5 - K.cx) / K.fx,
-                                   ((v.min() + v.max()) / 2 + 0.5 - K.cy) / K.fy, 1.0])
-        d /= np.linalg.norm(d)
-        Pi = np.eye(3) - np.outer(d, d)
-        P, b = P + Pi, b + Pi @ Ti[:3, 3]
-    return np.linalg.solve(P, b)
+def box_centre_estimate(demo):
+    """As `demo_object_center`, with each ray through the mask's box centre instead of its centroid:
+    the same estimate on masks filled out to their bounding boxes (a filled box's centroid is its
+    centre). The frames kept are the original masks' (`min_mask_fraction` of the object's area)."""
+    masks = np.asarray(demo.masks, bool)
+    boxed = np.zeros_like(masks)
+    for m, out in zip(masks, boxed, strict=True):
+        if m.mean() >= 0.005:  # demo_object_center's min_mask_fraction, on the original area
+            v, u = np.nonzero(m)
+            out[v.min(): v.max() + 1, u.min(): u.max() + 1] = True
+    return demo_object_center(dataclasses.replace(demo, masks=boxed))
 
 
 for t in sys.argv[1:] or ["mug", "drill", "fryer", "plane", "bin", "coffee_pot"]:
