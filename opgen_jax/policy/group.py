@@ -111,6 +111,7 @@ class GroupTrainer:
         self._run = jax.jit(lambda s, d, n: jax.lax.scan(lambda s, _: step(s, d), s, None, length=n),
                             static_argnums=2, donate_argnums=0, out_shardings=rep)
         self._val = jax.jit(jax.vmap(self.lone._val_loss), out_shardings=rep)
+        self._unstack: dict = {}  # model count -> jitted unstack
         self._fuse = self.lone._fuse  # one lax.scan on accelerators, step by step on CPU (see Trainer)
 
     def put(self, tree):
@@ -120,6 +121,15 @@ class GroupTrainer:
         """`n` steps of every model (`state` is donated). Returns (state, (n, M) losses)."""
         with self.lone.mesh:
             return run_steps(self._run if self._fuse else None, self._step, state, data, n)
+
+    def unstack(self, state: TrainState) -> list[TrainState]:
+        """The M models' states, each as a lone run's, in one dispatch: the eager per-leaf slices
+        (`_take` of each model) cost one launch per leaf and model, at every evaluation."""
+        m = int(state.step.shape[0])
+        if m not in self._unstack:
+            self._unstack[m] = jax.jit(lambda s: [_take(s, i) for i in range(m)], out_shardings=self.lone.replicated)
+        with self.lone.mesh:
+            return self._unstack[m](state)
 
     def val_loss(self, state: TrainState, data: DeviceData) -> np.ndarray:
         """(M,) validation losses of the EMA weights (as `Trainer.val_loss`, per model)."""
@@ -243,13 +253,15 @@ def train_group(
         bar.set_postfix(loss=f"{losses.mean():.4f}", sps=f"{n / dt:.1f}")
         if step == next_eval:
             vals = gt.val_loss(state, data) if has_val.any() else np.zeros(m)
+            parts = gt.unstack(state)
             for i, r in enumerate(runs):
-                r.evaluated(_take(state, i), step, vals[i] if r.has_val else None)
+                r.evaluated(parts[i], step, vals[i] if r.has_val else None)
                 if r.saved_step == step:  # metrics.json follows the checkpoints it names
                     r.write(metrics_out(r), r.out_dir / "metrics.json", "metrics")
     out = []
+    parts = gt.unstack(state)
     for i, r in enumerate(runs):
-        r.finish(_take(state, i), int(state.step[i]))  # a model resumed past stop_after keeps its step
+        r.finish(parts[i], int(state.step[i]))  # a model resumed past stop_after keeps its step
         metrics = metrics_out(r)
         r.write(metrics, r.out_dir / "metrics.json", "metrics")
         out.append(metrics)
