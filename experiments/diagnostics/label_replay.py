@@ -43,18 +43,24 @@ def _augment(overrides: list[str], spec: str):
     return compose_config([*overrides, *items]).augment
 
 
-CENTRES = ("estimate", "true", "true-starts", "true-refocus")
+CENTRES = ("estimate", "box", "true", "true-starts", "true-refocus")
 
 
-def trajectories(pipe, centre: str = "estimate"):
+def trajectories(pipe, centre: str = "estimate", jitter_m: float = 0.0):
     """The ATG trajectories of the pipeline's config planned on the task's true mesh:
     (poses (K, 7), episode ends, stats).
 
     `centre` is the object centre they use: "estimate" (the method's, from the demo's masks),
     "true" (the task's bounding-box centre, which the evaluation's starts face), "true-starts"
     (the start shell about the true centre and the starts facing it, the re-focus on the
-    estimate) or "true-refocus" (the other way round). All but the first read the truth: they
-    measure what the estimate's error costs, and are no method's."""
+    estimate) or "true-refocus" (the other way round). "box" is the estimate with rays through the
+    masks' box centres instead of their centroids (`demo_object_center(rays="box")`), for the starts
+    and the re-focus. The three "true" ones read the truth: they measure what the estimate's error
+    costs, and are no method's.
+
+    `jitter_m` > 0 (with "estimate" or "box"): each start's shell centre, which it also faces, is
+    the estimate moved by a uniform offset in [-jitter_m, jitter_m] along the axis the demo's rays
+    fix least (`demo_center_axis`): the starts cover the estimate's uncertainty. Demo data only."""
     import dataclasses
 
     import numpy as np
@@ -64,16 +70,31 @@ def trajectories(pipe, centre: str = "estimate"):
     demo = pipe.demo()
     ptask = pipe.planning_task(demo, mesh=pipe.task.mesh)
     true, est = np.asarray(pipe.task.object_center, np.float64), pipe.object_center()
+    if centre == "box":
+        from opgen_jax.generation.centre import demo_object_center
+
+        est = demo_object_center(demo, rays="box")
     ptask = dataclasses.replace(ptask, object_center=true if centre in ("true", "true-refocus") else est)
-    start = {"true-starts": true, "true-refocus": est}.get(centre)
+    start = {"true-starts": true, "true-refocus": est, "box": est}.get(centre)
+    if jitter_m > 0:
+        if centre not in ("estimate", "box"):
+            raise ValueError(f"jitter_m is for the demo's estimates ('estimate', 'box'), not centre={centre!r}")
+        import jax
+
+        from opgen_jax.generation.centre import demo_center_axis
+
+        u = demo_center_axis(demo, rays="box" if centre == "box" else "centroid")
+        t = np.asarray(jax.random.uniform(jax.random.fold_in(jax.random.key(pipe.cfg.seed), 7),
+                                          (pipe.cfg.atg.num_trajectories,), minval=-jitter_m, maxval=jitter_m))
+        start = est[None] + t[:, None] * u[None]
     trajs, stats = pipe.plan_trajectories(demo, ptask, start_center=start)
     return np.asarray(trajs.poses, np.float64), np.asarray(trajs.episode_ends, np.int64), stats
 
 
 def replay(overrides: list[str], labels: list[str], n_starts: int | None = None, rot_weight_m: float = 0.02,
-           log=print, centre: str = "estimate") -> dict:
+           log=print, centre: str = "estimate", jitter_m: float = 0.0) -> dict:
     """Rollouts of the label-replay policy for each labelling; returns `{"config", "labels": {spec: ...}}`.
-    `centre`: the object centre the trajectories use (`trajectories`)."""
+    `centre`, `jitter_m`: the object centre the trajectories use (`trajectories`)."""
     import jax
     import numpy as np
 
@@ -92,14 +113,14 @@ def replay(overrides: list[str], labels: list[str], n_starts: int | None = None,
     cfg = dataclasses.replace(cfg, eval=ev)
     augs = {spec: _augment(overrides, spec) for spec in labels}  # every entry checked before the long work
     out: dict = {"config": {"overrides": overrides, "n_starts": ev.n_starts, "rot_weight_m": rot_weight_m,
-                            "task": cfg.task.name, "seed": cfg.seed, "centre": centre,
+                            "task": cfg.task.name, "seed": cfg.seed, "centre": centre, "jitter_m": jitter_m,
                             "atg": {k: getattr(cfg.atg, k) for k in ATG_KEYS}},
                  "labels": {}}
     with tempfile.TemporaryDirectory() as tmp:
         pipe = Pipeline(cfg, RunDir(Path(tmp) / "run"), log=lambda _: None)
         demo = pipe.demo()
         t0 = time.perf_counter()
-        poses, ends, stats = trajectories(pipe, centre)
+        poses, ends, stats = trajectories(pipe, centre, jitter_m)
         log(f"[replay] {len(ends)} trajectories, {len(poses)} poses on the true mesh "
             f"({time.perf_counter() - t0:.0f} s)")
         out["atg"] = {"num_trajectories": int(len(ends)), "num_points": int(len(poses)),
@@ -148,8 +169,10 @@ def _lead(out: dict) -> tuple[str, str]:
             atg += "" if int(v) == 200 else f", {int(v)} trajectories"
         elif k.startswith("atg.") and k[4:] not in ATG_KEYS:
             atg += f", {k[4:]}={v}"
-    if c.get("centre", "estimate") != "estimate":  # a diagnostic's centre, which reads the truth
+    if c.get("centre", "estimate") != "estimate":  # a diagnostic's centre ("true*": reads the truth)
         atg += f", centre: {c['centre']}"
+    if c.get("jitter_m", 0.0):
+        atg += f", starts' centre ±{100 * c['jitter_m']:g} cm along the demo's axis"
     if c.get("rot_weight_m", 0.02) != 0.02:  # the replay's own setting, not the dataset's
         atg += f" (replay: {100 * c['rot_weight_m']:g} cm/rad)"
     return c["task"], atg
@@ -260,7 +283,11 @@ def main(argv=None) -> int:
     ap.add_argument("--rot-weight", type=float, default=0.02, help="m per rad in the nearest-pose distance")
     ap.add_argument("--centre", choices=CENTRES, default="estimate",
                     help="the object centre of the trajectories: the method's estimate (default), or the truth "
-                         "for all, for the starts only, or for the re-focus only (what the estimate's error costs)")
+                         "for all, for the starts only, or for the re-focus only (what the estimate's error costs); "
+                         "box: the estimate from rays through the masks' box centres")
+    ap.add_argument("--jitter-m", type=float, default=0.0,
+                    help="spread each start's centre uniformly over +-this (m) along the axis the demo's rays fix "
+                         "least (with --centre estimate or box)")
     ap.add_argument("--json", help="write every result here")
     ap.add_argument("--md", help="write the stops table here")
     ap.add_argument("--png", help="the share closed within x cm, per labelling (report.stops.plot_stop_cdf)")
@@ -274,7 +301,8 @@ def main(argv=None) -> int:
         if args.from_json:
             outs = [json.loads(Path(f).read_text()) for f in args.from_json]
         else:
-            outs = [replay(args.overrides, args.labels, args.starts, args.rot_weight, centre=args.centre)]
+            outs = [replay(args.overrides, args.labels, args.starts, args.rot_weight, centre=args.centre,
+                            jitter_m=args.jitter_m)]
     except (OpgenError, OSError, json.JSONDecodeError) as e:
         print(f"error: {e}")
         return 2

@@ -14,7 +14,7 @@ import numpy as np
 from opgen_jax.errors import DemoError
 from opgen_jax.geometry import Cameras, Views
 
-__all__ = ["estimate_object_center", "demo_object_center", "mask_centroid_rays"]
+__all__ = ["estimate_object_center", "demo_object_center", "demo_center_axis", "box_masks", "mask_centroid_rays"]
 
 
 def mask_centroid_rays(masks: np.ndarray, cameras: Cameras, *, min_pixels: int = 4) -> tuple[np.ndarray, np.ndarray]:
@@ -67,6 +67,12 @@ def estimate_object_center(views: Views, *, min_pixels: int = 4) -> np.ndarray:
     Raises:
       DemoError: fewer than two frames show the object, or their rays are (nearly) parallel.
     """
+    A, b = _ray_system(views, min_pixels)
+    return np.linalg.solve(A, b)
+
+
+def _ray_system(views: Views, min_pixels: int) -> tuple[np.ndarray, np.ndarray]:
+    """The normal equations `A x = b` of the point nearest to the mask-centroid rays."""
     o, d = mask_centroid_rays(views.masks, views.cameras, min_pixels=min_pixels)
     if len(o) < 2:
         raise DemoError(f"estimating the object centre needs at least 2 frames whose mask has >= {min_pixels} "
@@ -77,21 +83,56 @@ def estimate_object_center(views: Views, *, min_pixels: int = 4) -> np.ndarray:
     if w[0] < 1e-6 * w[-1]:
         raise DemoError("estimating the object centre: the mask-centroid rays of the demo frames are parallel "
                         "(the camera never moved sideways); record a demo whose camera moves around the object")
-    return np.linalg.solve(A, b)
+    return A, b
 
 
-def demo_object_center(demo, *, min_mask_fraction: float = 0.005) -> np.ndarray:
+RAYS = ("centroid", "box")
+
+
+def box_masks(masks: np.ndarray) -> np.ndarray:
+    """`(N, H, W)` each mask filled out to its bounding box (empty masks stay empty): a filled box's
+    centroid is its centre, so `estimate_object_center` on them uses rays through the boxes' centres."""
+    masks = np.asarray(masks, bool)
+    boxed = np.zeros_like(masks)
+    for m, out in zip(masks, boxed, strict=True):
+        v, u = np.nonzero(m)
+        if len(u):
+            out[v.min(): v.max() + 1, u.min(): u.max() + 1] = True
+    return boxed
+
+
+def demo_object_center(demo, *, min_mask_fraction: float = 0.005, rays: str = "centroid") -> np.ndarray:
     """`(3,)` the object centre of a `Demo`, from its motion-phase frames (`estimate_object_center`).
 
     The motion phase (frames `0 .. bottleneck_index`) is the approach, where the camera sees the
     whole object; frames whose mask covers less than `min_mask_fraction` of the image are skipped.
-    The demo's own `object_center` attribute is never read.
+    `rays`: through each mask's centroid (default) or through its bounding box's centre ("box": the
+    same solve on masks filled out to their boxes). The demo's own `object_center` attribute is
+    never read.
     """
+    return estimate_object_center(_motion_views(demo, min_mask_fraction, rays))
+
+
+def _motion_views(demo, min_mask_fraction: float, rays: str = "centroid") -> Views:
+    if rays not in RAYS:
+        raise ValueError(f"rays={rays!r}: expected one of {RAYS}")
     last = int(demo.bottleneck_index) if demo.bottleneck_index > 0 else demo.num_frames - 1
     masks = np.asarray(demo.masks[: last + 1], bool)
     keep = masks.reshape(len(masks), -1).mean(axis=1) >= min_mask_fraction
     if keep.sum() < 2:
         keep = masks.reshape(len(masks), -1).any(axis=1)
+    masks = box_masks(masks[keep]) if rays == "box" else masks[keep]
     cams = Cameras(poses=np.asarray(demo.cam_poses[: last + 1], np.float32)[keep], intrinsics=demo.intrinsics)
-    return estimate_object_center(Views(images=np.asarray(demo.images[: last + 1])[keep], masks=masks[keep],
-                                        cameras=cams, depth=None))
+    return Views(images=np.asarray(demo.images[: last + 1])[keep], masks=masks, cameras=cams, depth=None)
+
+
+def demo_center_axis(demo, *, min_mask_fraction: float = 0.005, rays: str = "centroid") -> np.ndarray:
+    """`(3,)` unit direction along which the demo's rays fix the centre least: the eigenvector of
+    the ray system's smallest eigenvalue. A demo that approaches along a narrow arc sees the object
+    from nearly one direction. With box-centre rays, most of the estimate's error lies along this
+    axis (drill: 3.7 of 4.0 cm); with centroid rays, most lies across it (the visual centroid of an
+    asymmetric object is not its box centre). Demo data only; the sign makes the largest component
+    positive."""
+    A, _ = _ray_system(_motion_views(demo, min_mask_fraction, rays), 4)
+    u = np.linalg.eigh(A)[1][:, 0]
+    return u * np.sign(u[np.argmax(np.abs(u))])

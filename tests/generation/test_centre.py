@@ -6,7 +6,12 @@ import trimesh
 
 from opgen_jax.errors import DemoError
 from opgen_jax.generation import GenerationConfig
-from opgen_jax.generation.centre import demo_object_center, estimate_object_center
+from opgen_jax.generation.centre import (
+    box_masks,
+    demo_center_axis,
+    demo_object_center,
+    estimate_object_center,
+)
 from opgen_jax.generation.spiral import cameras_on_sphere
 from opgen_jax.generation.stage import generation_inputs, uses_depth
 from opgen_jax.geometry import Cameras, Intrinsics
@@ -91,3 +96,56 @@ def test_atg_centre_truth_is_for_truth_reading_methods_only(tmp_path):
             validate_config(compose_config(["preset=smoke", *bad]))
     with pytest.raises(ConfigError, match="atg.centre"):
         validate_config(compose_config(["preset=smoke", "method=ub", "atg.centre=middle"]))
+
+
+def _l_shape_views(az_deg, el_deg, radius=0.3):
+    """An L of two boxes (the bar's mass off the bounding box's centre) and its rendered views."""
+    parts = [trimesh.creation.box((0.10, 0.03, 0.03)), trimesh.creation.box((0.03, 0.03, 0.08))]
+    parts[0].apply_translation([0.0, 0.0, -0.025])
+    parts[1].apply_translation([0.035, 0.0, 0.03])
+    obj = trimesh.util.concatenate(parts)
+    box_centre = obj.bounds.mean(axis=0)
+    cams = [cameras_on_sphere(box_centre, radius, np.deg2rad([a]), np.deg2rad([e]), INTR)
+            for a, e in zip(az_deg, el_deg, strict=True)]
+    cams = Cameras(poses=np.concatenate([np.asarray(c.poses) for c in cams]).astype(np.float32), intrinsics=INTR)
+    return render(build_scene(obj, table=False, device="cpu"), cams).to_views(cams), box_centre
+
+
+def test_box_centre_rays_find_the_box_centre_of_an_asymmetric_object():
+    """Around an L, rays through the masks' centroids meet near the middle of its silhouettes, off
+    the bounding box's centre; rays through the masks' box centres meet nearer the box centre (not
+    on it: the L's silhouettes' extremes are not all the box's corners, and the views are
+    perspective). Measured: 22.0 mm against 11.8 mm."""
+    views, box_centre = _l_shape_views(np.linspace(-150, -30, 7), np.linspace(15, 45, 7))
+    centroid = estimate_object_center(views)
+    boxed = estimate_object_center(views.replace(masks=box_masks(views.masks)))
+    e_c, e_b = np.linalg.norm(centroid - box_centre), np.linalg.norm(boxed - box_centre)
+    print(f"L: centroid rays {e_c * 1000:.1f} mm, box rays {e_b * 1000:.1f} mm from the box centre")
+    assert e_b < 0.015 and e_b < 0.6 * e_c
+
+
+def test_box_masks_fill_each_mask_to_its_box():
+    m = np.zeros((3, 6, 7), bool)
+    m[0, 1, 2] = m[0, 4, 5] = True  # two pixels: their box is rows 1-4, columns 2-5
+    m[2, 2:4, 1] = True
+    out = box_masks(m)
+    assert out[0].sum() == 16 and out[0, 1:5, 2:6].all()
+    assert not out[1].any()  # an empty mask stays empty
+    np.testing.assert_array_equal(out[2], m[2])  # a filled box is its own box
+
+
+def test_demo_axis_is_the_demos_viewing_direction():
+    """The demo approaches from one side: the rays fix the centre least along the direction the
+    camera looks from, and the box-ray estimate moves along it."""
+    demo = mug_demo()
+    last = int(demo.bottleneck_index)
+    cams = np.asarray(demo.cam_poses[: last + 1], np.float64)
+    view = CENTER - cams[:, 4:7].mean(axis=0)  # the mean direction from the cameras to the object
+    for rays in ("centroid", "box"):
+        u = demo_center_axis(demo, rays=rays)
+        assert abs(np.linalg.norm(u) - 1) < 1e-9
+        cos = abs(u @ view) / np.linalg.norm(view)
+        print(f"{rays}: axis {np.round(u, 3)}, |cos| to the viewing direction {cos:.3f}")
+        assert cos > 0.9
+    with pytest.raises(ValueError, match="rays"):
+        demo_object_center(demo, rays="hull")
