@@ -75,7 +75,7 @@ def trajectories(pipe, centre: str = "estimate", jitter_m: float = 0.0):
 
         est = demo_object_center(demo, rays="box")
     ptask = dataclasses.replace(ptask, object_center=true if centre in ("true", "true-refocus") else est)
-    start = {"true-starts": true, "true-refocus": est, "box": est}.get(centre)
+    start = {"true-starts": true, "true-refocus": est}.get(centre)
     if jitter_m > 0:
         if centre not in ("estimate", "box"):
             raise ValueError(f"jitter_m is for the demo's estimates ('estimate', 'box'), not centre={centre!r}")

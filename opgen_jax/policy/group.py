@@ -238,6 +238,7 @@ def train_group(
     def metrics_out(r: ModelRun) -> dict:
         return r.metrics(clock.rate, 1, time.perf_counter() - t_start)
 
+    parts, parts_step = None, -1  # the models' states split at parts_step (GroupTrainer.unstack)
     while step < end:
         next_eval = min((step // cfg.eval_every + 1) * cfg.eval_every, cfg.num_steps)
         n = min(cfg.steps_per_call, next_eval - step, end - step)
@@ -253,13 +254,14 @@ def train_group(
         bar.set_postfix(loss=f"{losses.mean():.4f}", sps=f"{n / dt:.1f}")
         if step == next_eval:
             vals = gt.val_loss(state, data) if has_val.any() else np.zeros(m)
-            parts = gt.unstack(state)
+            parts, parts_step = gt.unstack(state), step
             for i, r in enumerate(runs):
                 r.evaluated(parts[i], step, vals[i] if r.has_val else None)
                 if r.saved_step == step:  # metrics.json follows the checkpoints it names
                     r.write(metrics_out(r), r.out_dir / "metrics.json", "metrics")
     out = []
-    parts = gt.unstack(state)
+    if parts_step != step:  # no evaluation at the last step (stop_after, or nothing left to train)
+        parts = gt.unstack(state)
     for i, r in enumerate(runs):
         r.finish(parts[i], int(state.step[i]))  # a model resumed past stop_after keeps its step
         metrics = metrics_out(r)
