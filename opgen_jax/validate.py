@@ -338,6 +338,7 @@ def validate_config(cfg, command: str | None = None) -> None:
     _choice("task", cfg.task.name, [*TASK_NAMES, "custom"])
     _choice("atg.variant", cfg.atg.variant, list(VARIANTS))
     _choice("atg.centre", cfg.atg.centre, ["estimate", "truth"])
+    _choice("atg.anchor_orientation", cfg.atg.anchor_orientation, ["geodesic", "arm"])
     if cfg.atg.centre == "truth":
         from opgen_jax.generation.stage import READS_TRUTH
 

@@ -124,7 +124,8 @@ def make_curve(plan_positions, plan_omega, start, goal, key, cfg: ATGConfig, spe
     """Builds one trajectory's curve: arc lengths, anchors and their orientations, the arm's joints.
 
     Anchors (`spec.orientation == "anchors"`) sit uniformly in arc length; their orientation is
-    the start-goal geodesic at their arc-length fraction, re-focused on `ctx.target` and perturbed
+    the start-goal geodesic at their arc-length fraction (the arm's orientation there with
+    `cfg.anchor_orientation == "arm"`), re-focused on `ctx.target` and perturbed
     by up to `cfg.vrf_perturb_deg` where `spec.refocus`. The "arm" rule computes the arm's joints
     along the path instead (no anchors are used; `key_rot` then holds the arm's orientations at
     the anchors' arc lengths, for the record).
@@ -144,7 +145,8 @@ def make_curve(plan_positions, plan_omega, start, goal, key, cfg: ATGConfig, spe
     u_key = jnp.linspace(0.0, 1.0, A + 2)
     key_s = u_key * cum[-1]
     k_anchor, k_point = jax.random.split(key)
-    if spec.orientation == "arm":
+    arm_anchors = spec.orientation == "anchors" and cfg.anchor_orientation == "arm"
+    if spec.orientation == "arm" or arm_anchors:
         joints, fix, base = _arm(plan_positions, cum, start, goal, cfg, ctx)
     else:
         joints, fix, base = jnp.zeros((k, 7), cum.dtype), jnp.zeros((2, 3), cum.dtype), jnp.zeros((7,), cum.dtype)
@@ -155,7 +157,11 @@ def make_curve(plan_positions, plan_omega, start, goal, key, cfg: ATGConfig, spe
         R = jax.vmap(lambda s: _arm_rotation(curve, s).wxyz)(s_in)
         T = jaxlie.SE3.from_rotation_and_translation(jaxlie.SO3(R), pos)
     else:
-        T = jaxlie.SE3.from_rotation_and_translation(geodesic_rotation(start, goal, u_key[1:-1, None]), pos)
+        if arm_anchors:
+            R = jaxlie.SO3(jax.vmap(lambda s: _arm_rotation(curve, s).wxyz)(s_in))
+        else:
+            R = geodesic_rotation(start, goal, u_key[1:-1, None])
+        T = jaxlie.SE3.from_rotation_and_translation(R, pos)
         if spec.refocus:
             T = refocus(T, ctx.target, jaxlie.SE3(ctx.T_eef_cam))
             T = perturb_rotation(k_anchor, T, cfg.vrf_perturb_deg)

@@ -152,3 +152,41 @@ def test_stats_are_complete_and_in_range(runs, variant):
     assert 0.0 <= st["axis_miss_median_m"] <= st["axis_miss_p95_m"]
     assert st["rot_steps_near_goal"] > 0 and st["rot_step_near_goal_mean_deg"] <= st["rot_step_near_goal_p95_deg"] + 1e-9
     assert ("arm_position_error_max_m" in st) == (VARIANTS[variant].orientation == "arm")
+
+
+def test_anchor_orientation_arm_keeps_the_focus_and_changes_only_the_roll(scene):
+    """`atg.anchor_orientation=arm` (a diagnostic of `op`): the anchors start from the arm's
+    orientation instead of the geodesic before re-focus. Both re-focus exactly (no perturbation
+    here), so the two anchors at one position differ only by a roll about the line to the target,
+    and that roll is not zero."""
+    task, handle, sdf = scene
+    target = np.asarray(task.object_center, np.float64)
+    out = {}
+    for source in ("geodesic", "arm"):
+        cfg = dataclasses.replace(CFG, variant="op", vrf_perturb_deg=0.0, anchor_orientation=source)
+        traj, _ = generate_trajectories(jax.random.key(3), task, sdf, handle, cfg)
+        out[source] = {tuple(np.round(s, 6)): a for s, a in zip(traj.starts, traj.anchors)}
+    common = sorted(set(out["geodesic"]) & set(out["arm"]))
+    assert common, "no start kept by both"
+    rolls = []
+    for s in common:
+        a, b = (jaxlie.SE3(jnp.asarray(out[k][s], jnp.float32)) for k in ("geodesic", "arm"))
+        np.testing.assert_allclose(np.asarray(a.translation()), np.asarray(b.translation()), atol=1e-6)
+        rel = (b.rotation() @ a.rotation().inverse()).log()  # (A, 3): rotation vector, world frame
+        w = target - np.asarray(a.translation(), np.float64)
+        w /= np.linalg.norm(w, axis=-1, keepdims=True)
+        rel = np.asarray(rel, np.float64)
+        along = np.sum(rel * w, axis=-1)
+        # the relative rotation is about the line to the target (float32 tolerance) ...
+        np.testing.assert_allclose(rel, along[:, None] * w, atol=2e-3)
+        rolls.append(np.abs(np.rad2deg(along)))
+    assert np.max(rolls) > 2.0  # ... and the arm's roll is not the geodesic's
+
+
+def test_anchor_orientation_is_checked():
+    from opgen_jax.compose import compose_config
+    from opgen_jax.errors import ConfigError
+    from opgen_jax.validate import validate_config
+
+    with pytest.raises(ConfigError, match="anchor_orientation"):
+        validate_config(compose_config(["preset=smoke", "atg.anchor_orientation=arms"]))
