@@ -143,7 +143,7 @@ def replay(overrides: list[str], labels: list[str], n_starts: int | None = None,
     return out
 
 
-ATG_KEYS = ("approach_m", "approach_cone_deg", "approach_rot_deg")
+ATG_KEYS = ("approach_m", "approach_cone_deg", "approach_rot_deg", "anchor_orientation")
 AUGMENT_KEYS = ("gripper_radius", "close_radius", "densify_radius", "densify_step")
 
 
@@ -163,6 +163,13 @@ def _lead(out: dict) -> tuple[str, str]:
     atg = f"cone {a['approach_cone_deg']:g}°" + (f", turn {a['approach_rot_deg']:g}°" if a["approach_rot_deg"] else "")
     if a["approach_m"] != 0.03:  # the default approach length
         atg += f", approach {100 * a['approach_m']:g} cm"
+    # the anchors' orientation before re-focus: as recorded, or as overridden (files made before it
+    # was recorded); the geodesic in files made before the option existed (2026-12-21). The "arm"
+    # rule's variants have no anchors.
+    given = dict(o.partition("=")[::2] for o in c["overrides"])
+    anchors = given.get("atg.anchor_orientation", a.get("anchor_orientation", "geodesic"))
+    if anchors != "geodesic" and given.get("atg.variant") not in ("mp_only", "mp_vrf"):
+        atg += f", anchors: {anchors}"
     for o in c["overrides"]:  # any other ATG option the replay overrode, as given
         k, _, v = o.partition("=")
         if k == "atg.num_trajectories":  # the count asked for (the planned count may be a few less)

@@ -74,12 +74,14 @@ class ATGConfig:
         the true object, so only the methods whose generator does (`generation.stage.READS_TRUTH`:
         `ub`, and `op_gen generator=oracle`) may set it; it measures what the estimate's error
         costs (docs/stops.md, "The object centre").
-      anchor_orientation: what an anchor's orientation is before re-focus (the re-focus keeps its
-        roll about the viewing direction): "geodesic" (the default, `op`/`no_vrf`/`linear`: the
-        start-goal geodesic at the anchor's arc-length fraction) or "arm" (the Panda arm's
-        orientation there, as `mp_vrf` re-focuses). A diagnostic: "arm" with `op` keeps `op`'s
-        anchors, SLERP and perturbation and takes `mp_vrf`'s roll (docs/stops.md, "The object
-        centre"). Ignored by the "arm" orientation rule.
+      anchor_orientation: an anchor's orientation before re-focus, for the variants with anchors
+        (`op`, `no_vrf`, `linear`); the re-focus is a minimal rotation, so it keeps this
+        orientation's roll about the line to the object. "arm" (the default since 2026-12-21): the
+        Franka Panda's orientation there as it follows the path (`atg.arm.joint_path`, the
+        `mp_only` rule), i.e. the orientation of the planned trajectory the paper samples its
+        anchors along ("anchor points are uniformly sampled along this trajectory", §III-C).
+        "geodesic" (before): the start-goal geodesic at the anchor's arc-length fraction
+        (docs/ablations.md, "The anchors' orientation").
     """
 
     variant: str = "op"
@@ -117,12 +119,13 @@ class ATGConfig:
     arm_start_iters: int = 100
     arm_damping: float = 0.05
     centre: str = "estimate"
-    anchor_orientation: str = "geodesic"
+    anchor_orientation: str = "arm"
 
     def cache_key_part(self) -> dict:
         """The fields that make the ATG stage's cache key (`rundir.config_key` of this dict equals
         that of the config itself). The approach options are left out while they are 0, the
-        centre while it is the estimate and the anchors' orientation while it is the geodesic, so a run folder made before they existed keeps its key:
+        centre while it is the estimate and the anchors' orientation while it is the geodesic (the
+        only one before the option), so a run folder made before they existed keeps its key:
         its trajectories are what those values make."""
         off = {f for f in ("approach_cone_deg", "approach_rot_deg") if getattr(self, f) == 0}
         off |= {"centre"} if self.centre == "estimate" else set()

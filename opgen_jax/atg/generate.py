@@ -157,6 +157,8 @@ def generate_trajectories(
     target = jnp.asarray(task.object_center, jnp.float32)
     bottleneck = np.asarray(task.bottleneck, np.float64)
     goal_np = bottleneck[4:7].astype(np.float32)
+    if cfg.anchor_orientation not in ("arm", "geodesic"):
+        raise ConfigError(f"atg.anchor_orientation={cfg.anchor_orientation!r} is unknown; valid: arm, geodesic")
     if cfg.approach_m < 0:
         raise ConfigError(f"atg.approach_m={cfg.approach_m} must be >= 0 (metres)")
     # the planner aims at the pre-grasp pose; the straight approach is appended after resampling
@@ -173,12 +175,16 @@ def generate_trajectories(
         target=target,
         # The planner checks collisions with the orientation model the variant ends up with as far
         # as it is known before planning: re-focused for the re-focusing variants, the start-goal
-        # geodesic otherwise (exact for no_vrf; a stand-in for the arm's orientations, which
-        # depend on the path: the exact check below drops what the stand-in missed). No residuals:
-        # no variant uses them.
+        # geodesic otherwise (a stand-in for the arm's orientations, which depend on the path: the
+        # exact check below drops what the stand-in missed; exact for no_vrf with
+        # `anchor_orientation="geodesic"`). No residuals: no variant uses them.
         refocus_rotations=spec.refocus,
         optimise_rotation=False,
     )
+    # Variants whose orientations follow the arm and are not re-focused (`mp_only`; `no_vrf`, whose
+    # anchors are the arm's) re-plan with the arm's orientations once a path exists. The re-focused
+    # ones plan with re-focused orientations already; the arm only changes their roll.
+    arm_guided = spec.orientation == "arm" or (not spec.refocus and cfg.anchor_orientation == "arm")
     n = cfg.num_trajectories
     k_start, k_plan, k_curve = jax.random.split(key, 3)
     starts = sample_starts(
@@ -208,7 +214,7 @@ def generate_trajectories(
             new_plan = plan_batch(starts, goal, sdf, keys, ctx, cfg)
             ck = jax.random.split(jax.random.fold_in(k_curve, r), n)
             new_curves = batch_curves(new_plan, starts, goal, ck, ctx, cfg, curve_spec)
-            if spec.orientation == "arm":
+            if arm_guided:
                 # second pass: clear the mesh with the arm's own orientations along the path
                 guide = arm_waypoint_rotations(new_curves)
                 new_plan = refine_batch(new_plan.positions, starts, goal, sdf, guide, ctx, cfg)

@@ -11,17 +11,21 @@ starts, same planner for all but `linear`; docs/ablations.md has the long form):
   rotational transitions between consecutive anchor points, the start and end points, we apply
   spherical linear interpolation (SLERP)". Here: planned path; anchors uniform in arc length;
   each anchor re-focused and perturbed by at most `atg.vrf_perturb_deg`; SLERP between the start,
-  the anchors and the goal.
+  the anchors and the goal. An anchor's orientation before re-focus is the planned trajectory's
+  there: the Franka Panda's as it follows the path (`atg.anchor_orientation`, default "arm"; the
+  start-goal geodesic with "geodesic"). The re-focus keeps its roll about the line to the object.
 - `no_vrf`, "w/o VRF": "removing the view re-focus (w/o VRF) module". The same path and anchors
   and SLERP, without re-focus and without its perturbation: an anchor keeps the orientation it
-  has before re-focus, the start-goal geodesic at its arc-length fraction, so the whole
-  trajectory turns along that geodesic.
+  has before re-focus, the arm's there (the start-goal geodesic with
+  `atg.anchor_orientation=geodesic`), and SLERP joins them: `mp_only`'s orientations at the
+  anchors, geodesic between them.
 - `mp_only`, "MP only": "using only motion planning (MP only), without VRF or SLERP
   interpolation". The planner's own poses: planned positions, orientations from a Franka Panda
   arm following the path with minimum joint motion (`atg.arm.joint_path`), ending in the goal
   pose; no anchors, no SLERP, no re-focus. The orientation neither faces the object nor follows
   the start-goal geodesic (a motion planner optimising joints for smoothness and collision does
-  not look at the object).
+  not look at the object). It differs from `no_vrf` by the SLERP between anchors only, as in
+  the paper's words.
 - `mp_vrf`, "MP + VRF": "applying VRF at all motion-planned trajectory points without SLERP".
   `mp_only`'s poses with every one re-focused and independently perturbed; no SLERP.
 - `linear`, "Linear": "a linear variant (Linear) without collision-free planning". A straight
@@ -45,7 +49,8 @@ class VariantSpec(NamedTuple):
 
     Attributes:
       plan: collision-free planner (else a straight line, no collision avoidance).
-      orientation: "anchors" (anchors on the start-goal geodesic, SLERP between them) or "arm"
+      orientation: "anchors" (anchors at the arm's or the geodesic's orientation,
+        `ATGConfig.anchor_orientation`; SLERP between them) or "arm"
         (the Panda arm's orientation along the planned path; no anchors, no SLERP).
       refocus: view re-focus with its perturbation: of the anchors ("anchors") or of every point
         ("arm").

@@ -1,9 +1,9 @@
 """Every pair of ATG variants is told apart on the same starts, from their outputs alone (issue 16).
 
 Four observable features, each tied to one ingredient of the paper's Table II variants:
-straight (no planner: `linear`), on the start-goal geodesic (anchors without re-focus: `no_vrf`),
-focused (re-focus: `op`, `mp_vrf`, `linear`) and jittery (per-point perturbation: `mp_vrf`). The
-five signatures differ pairwise, so no variant can silently collapse into another.
+straight (no planner: `linear`), SLERP between the anchors (`op`, `no_vrf`, `linear`), focused
+(re-focus: `op`, `mp_vrf`, `linear`) and jittery (per-point perturbation: `mp_vrf`). The five
+signatures differ pairwise, so no variant can silently collapse into another.
 """
 
 import dataclasses
@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 from opgen_jax.atg import VARIANTS, ATGConfig, generate_trajectories, refocus, sample_starts
-from opgen_jax.atg.curves import geodesic_rotation
-from opgen_jax.collision import WarpMesh, bake_sdf
+from opgen_jax.atg.curves import anchor_positions, batch_curves, geodesic_rotation
+from opgen_jax.atg.planner import PlanContext, linear_paths
+from opgen_jax.collision import WarpMesh, bake_sdf, eef_spheres
 from opgen_jax.world.task import default_T_eef_cam
 
 from .scene import box_task
@@ -65,18 +66,39 @@ def _straight(traj, task, n_app) -> bool:
     return worst < STRAIGHT_M
 
 
+def _slerp_deviation_deg(traj, n_app) -> float:
+    """Largest angle of a planned pose from the SLERP through its episode's start, anchors and
+    pre-grasp pose, the keys uniform in arc length (the resampled points are too: point m of n sits
+    at fraction m / (n - 1))."""
+    A = CFG.num_anchors
+    u_key = np.linspace(0.0, 1.0, A + 2)
+    worst = 0.0
+    for j in range(traj.num_trajectories):
+        ep = traj.episode(j)[: -n_app or None]
+        keys = jnp.asarray(np.concatenate([ep[:1, :4], traj.anchors[j, :, :4], ep[-1:, :4]]), jnp.float32)
+        u = np.arange(len(ep)) / (len(ep) - 1)
+        a = np.clip(np.searchsorted(u_key, u, side="right") - 1, 0, A)
+        f = jnp.asarray((u - u_key[a]) / (u_key[a + 1] - u_key[a]), jnp.float32)[:, None]
+        R0, R1 = jaxlie.SO3(keys[a]), jaxlie.SO3(keys[a + 1])
+        R = R0 @ jaxlie.SO3.exp(f * (R0.inverse() @ R1).log())
+        dev = jnp.linalg.norm((R.inverse() @ jaxlie.SO3(jnp.asarray(ep[:, :4]))).log(), axis=-1)
+        worst = max(worst, float(np.rad2deg(np.asarray(dev)).max()))
+    return worst
+
+
 def _signature(variant, runs, task):
     traj, st = runs[variant]
-    return (_straight(traj, task, st["approach_points"]), st["geodesic_deviation_max_deg"] < GEODESIC_DEG, st["axis_miss_median_m"] < FOCUSED_M,
-            st["rot_jitter_median_deg"] > JITTER_DEG)
+    n_app = st["approach_points"]
+    return (_straight(traj, task, n_app), _slerp_deviation_deg(traj, n_app) < GEODESIC_DEG,
+            st["axis_miss_median_m"] < FOCUSED_M, st["rot_jitter_median_deg"] > JITTER_DEG)
 
 
-EXPECTED = {  # straight, on the geodesic, focused, jittery
-    "op": (False, False, True, False),
+EXPECTED = {  # straight, SLERP between the anchors, focused, jittery
+    "op": (False, True, True, False),
     "no_vrf": (False, True, False, False),
     "mp_only": (False, False, False, False),
     "mp_vrf": (False, False, True, True),
-    "linear": (True, False, True, False),
+    "linear": (True, True, True, False),
 }
 
 
@@ -101,30 +123,44 @@ def test_every_variant_starts_from_the_same_starts(scene, runs):
         assert idx == sorted(set(idx)), v
 
 
-def _anchor_geodesic(traj, task):
-    """`(n, A)` SO3 of the start-goal geodesic at the anchors' arc-length fractions."""
-    A = CFG.num_anchors
-    u = np.arange(1, A + 1) / (A + 1)
-    goal = jnp.asarray(_pre_grasp(task), jnp.float32)
-    return geodesic_rotation(jnp.asarray(traj.starts)[:, None], goal, jnp.asarray(u, jnp.float32)[None, :, None])
-
-
-def test_no_vrf_anchors_are_on_the_geodesic_op_anchors_are_refocused_and_perturbed(runs, scene):
+def _curves(scene, variant, **kw):
+    """The curves of `variant` on one fixed set of straight paths (same starts, same positions for
+    every variant), so their anchors can be compared key for key."""
     task = scene[0]
-    for v in ("no_vrf", "op"):
-        traj, _ = runs[v]
-        geo = _anchor_geodesic(traj, task)
-        T_geo = jaxlie.SE3.from_rotation_and_translation(geo, jnp.asarray(traj.anchors[..., 4:]))
-        anc = jaxlie.SE3(jnp.asarray(traj.anchors))
-        to_geo = np.rad2deg(np.asarray(jnp.linalg.norm((geo.inverse() @ anc.rotation()).log(), axis=-1)))
-        exact = refocus(T_geo, jnp.asarray(task.object_center, jnp.float32), T_EC).rotation()
-        pert = np.rad2deg(np.asarray(jnp.linalg.norm((exact.inverse() @ anc.rotation()).log(), axis=-1)))
-        if v == "no_vrf":
-            assert to_geo.max() < GEODESIC_DEG  # no re-focus, no perturbation
-        else:
-            assert to_geo.min() > 1.0  # re-focused away from the geodesic
-            assert pert.max() <= CFG.vrf_perturb_deg + 1e-3  # the perturbation is bounded ...
-            assert pert.mean() > 0.2 * CFG.vrf_perturb_deg  # ... and present (uniform in [0, 5] deg)
+    cfg = dataclasses.replace(CFG, variant=variant, **kw)
+    starts = sample_starts(jax.random.key(5), task, 6, azimuth_range_deg=CFG.azimuth_range_deg)
+    goal = jnp.asarray(_pre_grasp(task), jnp.float32)
+    ctx = PlanContext(spheres=eef_spheres(), T_eef_cam=T_EC.wxyz_xyz, target=jnp.asarray(task.object_center, jnp.float32))
+    keys = jax.random.split(jax.random.key(6), starts.shape[0])
+    curves = batch_curves(linear_paths(starts, goal, cfg), starts, goal, keys, ctx, cfg, VARIANTS[variant]._replace(plan=True))
+    return curves, starts, goal
+
+
+def _angle_deg(a, b):
+    return np.rad2deg(np.asarray(jnp.linalg.norm((jaxlie.SO3(a).inverse() @ jaxlie.SO3(b)).log(), axis=-1)))
+
+
+@pytest.mark.parametrize("source", ["arm", "geodesic"])
+def test_anchor_orientations_before_and_after_refocus(scene, source):
+    """`no_vrf`'s anchors are the pre-re-focus orientation: the arm's (`mp_only`'s at the same arc
+    lengths) or the start-goal geodesic's; `op`'s are those re-focused, then perturbed by at most
+    `vrf_perturb_deg` (and not by nothing)."""
+    target = jnp.asarray(scene[0].object_center, jnp.float32)
+    no_vrf, starts, goal = _curves(scene, "no_vrf", anchor_orientation=source)
+    if source == "arm":
+        ref = _curves(scene, "mp_only")[0].key_rot[:, 1:-1]  # the arm's orientations at the anchors
+    else:
+        u = jnp.linspace(0.0, 1.0, CFG.num_anchors + 2)[1:-1]
+        ref = geodesic_rotation(starts[:, None], goal, u[None, :, None]).wxyz
+    assert _angle_deg(no_vrf.key_rot[:, 1:-1], ref).max() < GEODESIC_DEG
+    pos = jnp.asarray(anchor_positions(no_vrf))
+    exact = refocus(jaxlie.SE3.from_rotation_and_translation(jaxlie.SO3(no_vrf.key_rot[:, 1:-1]), pos), target, T_EC)
+    op0 = _curves(scene, "op", anchor_orientation=source, vrf_perturb_deg=0.0)[0]
+    assert _angle_deg(op0.key_rot[:, 1:-1], exact.rotation().wxyz).max() < GEODESIC_DEG  # re-focused ...
+    assert _angle_deg(op0.key_rot[:, 1:-1], no_vrf.key_rot[:, 1:-1]).min() > 1.0  # ... away from the source
+    pert = _angle_deg(_curves(scene, "op", anchor_orientation=source)[0].key_rot[:, 1:-1], exact.rotation().wxyz)
+    assert pert.max() <= CFG.vrf_perturb_deg + 1e-3  # the perturbation is bounded ...
+    assert pert.mean() > 0.2 * CFG.vrf_perturb_deg  # ... and present (uniform in [0, 5] deg)
 
 
 def test_mp_only_follows_the_arm_not_the_geodesic(runs):
@@ -165,7 +201,7 @@ def test_anchor_orientation_arm_keeps_the_focus_and_changes_only_the_roll(scene)
     for source in ("geodesic", "arm"):
         cfg = dataclasses.replace(CFG, variant="op", vrf_perturb_deg=0.0, anchor_orientation=source)
         traj, _ = generate_trajectories(jax.random.key(3), task, sdf, handle, cfg)
-        out[source] = {tuple(np.round(s, 6)): a for s, a in zip(traj.starts, traj.anchors)}
+        out[source] = {tuple(np.round(s, 6)): a for s, a in zip(traj.starts, traj.anchors, strict=True)}
     common = sorted(set(out["geodesic"]) & set(out["arm"]))
     assert common, "no start kept by both"
     rolls = []
