@@ -124,8 +124,8 @@ def make_curve(plan_positions, plan_omega, start, goal, key, cfg: ATGConfig, spe
     """Builds one trajectory's curve: arc lengths, anchors and their orientations, the arm's joints.
 
     Anchors (`spec.orientation == "anchors"`) sit uniformly in arc length; their orientation is
-    the start-goal geodesic at their arc-length fraction (the arm's orientation there with
-    `cfg.anchor_orientation == "arm"`), re-focused on `ctx.target` and perturbed
+    the arm's there (`cfg.anchor_orientation == "arm"`, the default; the start-goal geodesic at
+    their arc-length fraction with "geodesic"), re-focused on `ctx.target` and perturbed
     by up to `cfg.vrf_perturb_deg` where `spec.refocus`. The "arm" rule computes the arm's joints
     along the path instead (no anchors are used; `key_rot` then holds the arm's orientations at
     the anchors' arc lengths, for the record).

@@ -191,8 +191,8 @@ def test_stats_are_complete_and_in_range(runs, variant):
 
 
 def test_anchor_orientation_arm_keeps_the_focus_and_changes_only_the_roll(scene):
-    """`atg.anchor_orientation=arm` (a diagnostic of `op`): the anchors start from the arm's
-    orientation instead of the geodesic before re-focus. Both re-focus exactly (no perturbation
+    """`atg.anchor_orientation`: `op`'s anchors start from the arm's orientation (the default) or
+    from the start-goal geodesic before re-focus. Both re-focus exactly (no perturbation
     here), so the two anchors at one position differ only by a roll about the line to the target,
     and that roll is not zero."""
     task, handle, sdf = scene
