@@ -111,3 +111,49 @@ def test_a_diagnostic_centre_is_its_own_row(lr):
             if line.startswith("| cone")]
     assert [[c.strip() for c in r.strip("|").split("|")][:3] for r in rows] == [
         ["cone 30°", "close < 0.7 cm", "80 / 50 (2)"], ["cone 30°, centre: true", "close < 0.7 cm", "90 / 90"]]
+
+
+def test_lead_names_the_anchors_orientation(lr):
+    """Files made before the option say nothing (the geodesic); the arm's anchors are named, from
+    the record or from the override, and not for the variants without anchors."""
+    old = _out("drill", 80, 50, seed=0)
+    assert "anchors" not in lr._lead(old)[1]
+    rec = _out("drill", 80, 50, seed=0)
+    rec["config"]["atg"]["anchor_orientation"] = "arm"
+    assert lr._lead(rec)[1].endswith("anchors: arm")
+    given = _out("drill", 80, 50, seed=0, extra=["atg.anchor_orientation=arm"])
+    assert lr._lead(given)[1] == "cone 30°, anchors: arm"
+    mp = _out("drill", 80, 50, seed=0, extra=["atg.variant=mp_vrf"])
+    mp["config"]["atg"]["anchor_orientation"] = "arm"
+    assert "anchors" not in lr._lead(mp)[1]
+
+
+ROLL = Path(__file__).resolve().parents[2] / "experiments" / "diagnostics" / "roll_agreement.py"
+
+
+def test_roll_agreement_on_two_straight_trajectories():
+    """Two parallel straight approaches 5 mm apart, one rolled 10° about its path and turning 1° a
+    step more: every pose's nearest other-trajectory pose is 5 mm away, 10° off in orientation (up
+    to the turn accumulated since), and its next-step rotation differs by 1°."""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    spec = importlib.util.spec_from_file_location("roll_agreement", ROLL)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    n = 60
+    z = np.linspace(0.20, 0.0, n)  # from 20 cm above the bottleneck down to it
+    poses = []
+    for x, roll0, turn in ((0.0, 0.0, 0.0), (0.005, 10.0, 1.0)):
+        for i in range(n):
+            q = Rotation.from_euler("z", roll0 + turn * i, degrees=True).as_quat()  # xyzw
+            poses.append([q[3], q[0], q[1], q[2], x, 0.0, z[i]])
+    ends = np.array([n, 2 * n])
+    b = np.array([1.0, 0, 0, 0, 0.0, 0.0, 0.0])
+    out = mod.agreement(np.asarray(poses), ends, b, bands=((0.03, 0.08),))
+    r = out["3-8 cm"]
+    assert r["poses"] > 0
+    assert r["neighbour_m"]["median"] == pytest.approx(0.005, abs=1e-6)
+    assert r["step_rotation_diff_deg"]["median"] == pytest.approx(1.0, abs=1e-3)
+    # trajectory 2 at step i is rolled 10 + i degrees: its distance band holds steps ~36-50
+    assert 40.0 < r["orientation_deg"]["median"] < 65.0
