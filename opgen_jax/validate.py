@@ -326,6 +326,7 @@ def validate_config(cfg, command: str | None = None) -> None:
       ConfigError, DemoError, AssetError: naming the key, the value and what is valid.
     """
     from opgen_jax.atg import VARIANTS
+    from opgen_jax.atg.config import ANCHOR_ORIENTATIONS
     from opgen_jax.evaluate.config import PHYSICS_BACKENDS, SIMULATORS
     from opgen_jax.generation.registry import generator_names
     from opgen_jax.methods import AUGMENT_RENDERERS, method_names
@@ -338,7 +339,7 @@ def validate_config(cfg, command: str | None = None) -> None:
     _choice("task", cfg.task.name, [*TASK_NAMES, "custom"])
     _choice("atg.variant", cfg.atg.variant, list(VARIANTS))
     _choice("atg.centre", cfg.atg.centre, ["estimate", "truth"])
-    _choice("atg.anchor_orientation", cfg.atg.anchor_orientation, ["geodesic", "arm"])
+    _choice("atg.anchor_orientation", cfg.atg.anchor_orientation, list(ANCHOR_ORIENTATIONS))
     if cfg.atg.centre == "truth":
         from opgen_jax.generation.stage import READS_TRUTH
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 
-__all__ = ["ATGConfig"]
+__all__ = ["ATGConfig", "ANCHOR_ORIENTATIONS"]
+
+ANCHOR_ORIENTATIONS = ("arm", "geodesic")  # `ATGConfig.anchor_orientation`'s values
 
 
 @dataclasses.dataclass(frozen=True)

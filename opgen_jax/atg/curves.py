@@ -145,26 +145,22 @@ def make_curve(plan_positions, plan_omega, start, goal, key, cfg: ATGConfig, spe
     u_key = jnp.linspace(0.0, 1.0, A + 2)
     key_s = u_key * cum[-1]
     k_anchor, k_point = jax.random.split(key)
-    arm_anchors = spec.orientation == "anchors" and cfg.anchor_orientation == "arm"
-    if spec.orientation == "arm" or arm_anchors:
+    uses_arm = spec.orientation == "arm" or cfg.anchor_orientation == "arm"
+    if uses_arm:
         joints, fix, base = _arm(plan_positions, cum, start, goal, cfg, ctx)
     else:
         joints, fix, base = jnp.zeros((k, 7), cum.dtype), jnp.zeros((2, 3), cum.dtype), jnp.zeros((7,), cum.dtype)
     curve = TrajCurve(plan_positions, cum, start, goal, key_s, jnp.zeros((A + 2, 4)), k_point, joints, fix, base)
     s_in = key_s[1:-1]
     pos = jax.vmap(lambda s: _position(curve, s))(s_in)
-    if spec.orientation == "arm":
-        R = jax.vmap(lambda s: _arm_rotation(curve, s).wxyz)(s_in)
-        T = jaxlie.SE3.from_rotation_and_translation(jaxlie.SO3(R), pos)
+    if uses_arm:
+        R = jaxlie.SO3(jax.vmap(lambda s: _arm_rotation(curve, s).wxyz)(s_in))
     else:
-        if arm_anchors:
-            R = jaxlie.SO3(jax.vmap(lambda s: _arm_rotation(curve, s).wxyz)(s_in))
-        else:
-            R = geodesic_rotation(start, goal, u_key[1:-1, None])
-        T = jaxlie.SE3.from_rotation_and_translation(R, pos)
-        if spec.refocus:
-            T = refocus(T, ctx.target, jaxlie.SE3(ctx.T_eef_cam))
-            T = perturb_rotation(k_anchor, T, cfg.vrf_perturb_deg)
+        R = geodesic_rotation(start, goal, u_key[1:-1, None])
+    T = jaxlie.SE3.from_rotation_and_translation(R, pos)
+    if spec.orientation == "anchors" and spec.refocus:  # the "arm" rule re-focuses per point instead
+        T = refocus(T, ctx.target, jaxlie.SE3(ctx.T_eef_cam))
+        T = perturb_rotation(k_anchor, T, cfg.vrf_perturb_deg)
     key_rot = jnp.concatenate([start[None, :4], T.rotation().wxyz, goal[None, :4]], axis=0)
     return curve.replace(key_rot=key_rot)
 

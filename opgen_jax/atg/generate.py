@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import jaxlie
 import numpy as np
 
-from opgen_jax.atg.config import ATGConfig
+from opgen_jax.atg.config import ANCHOR_ORIENTATIONS, ATGConfig
 from opgen_jax.atg.curves import (
     allocate_points,
     anchor_positions,
@@ -157,8 +157,9 @@ def generate_trajectories(
     target = jnp.asarray(task.object_center, jnp.float32)
     bottleneck = np.asarray(task.bottleneck, np.float64)
     goal_np = bottleneck[4:7].astype(np.float32)
-    if cfg.anchor_orientation not in ("arm", "geodesic"):
-        raise ConfigError(f"atg.anchor_orientation={cfg.anchor_orientation!r} is unknown; valid: arm, geodesic")
+    if cfg.anchor_orientation not in ANCHOR_ORIENTATIONS:
+        raise ConfigError(f"atg.anchor_orientation={cfg.anchor_orientation!r} is unknown; "
+                          f"valid: {', '.join(ANCHOR_ORIENTATIONS)}")
     if cfg.approach_m < 0:
         raise ConfigError(f"atg.approach_m={cfg.approach_m} must be >= 0 (metres)")
     # the planner aims at the pre-grasp pose; the straight approach is appended after resampling
