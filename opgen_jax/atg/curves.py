@@ -120,6 +120,12 @@ def _arm(positions, cum, start, goal, cfg: ATGConfig, ctx: PlanContext):
     return q, fix, base
 
 
+def uses_arm(spec: VariantSpec, cfg: ATGConfig) -> bool:
+    """Whether a variant's curves run the arm's joints: the "arm" rule along the whole path, and
+    anchors that take the arm's orientation (`cfg.anchor_orientation == "arm"`)."""
+    return spec.orientation == "arm" or cfg.anchor_orientation == "arm"
+
+
 def make_curve(plan_positions, plan_omega, start, goal, key, cfg: ATGConfig, spec: VariantSpec, ctx: PlanContext) -> TrajCurve:
     """Builds one trajectory's curve: arc lengths, anchors and their orientations, the arm's joints.
 
@@ -145,15 +151,15 @@ def make_curve(plan_positions, plan_omega, start, goal, key, cfg: ATGConfig, spe
     u_key = jnp.linspace(0.0, 1.0, A + 2)
     key_s = u_key * cum[-1]
     k_anchor, k_point = jax.random.split(key)
-    uses_arm = spec.orientation == "arm" or cfg.anchor_orientation == "arm"
-    if uses_arm:
+    arm = uses_arm(spec, cfg)
+    if arm:
         joints, fix, base = _arm(plan_positions, cum, start, goal, cfg, ctx)
     else:
         joints, fix, base = jnp.zeros((k, 7), cum.dtype), jnp.zeros((2, 3), cum.dtype), jnp.zeros((7,), cum.dtype)
     curve = TrajCurve(plan_positions, cum, start, goal, key_s, jnp.zeros((A + 2, 4)), k_point, joints, fix, base)
     s_in = key_s[1:-1]
     pos = jax.vmap(lambda s: _position(curve, s))(s_in)
-    if uses_arm:
+    if arm:
         R = jaxlie.SO3(jax.vmap(lambda s: _arm_rotation(curve, s).wxyz)(s_in))
     else:
         R = geodesic_rotation(start, goal, u_key[1:-1, None])

@@ -25,6 +25,7 @@ from opgen_jax.atg.curves import (
     batch_curves,
     check_poses,
     resample,
+    uses_arm,
 )
 from opgen_jax.atg.planner import PlanContext, linear_paths, plan_batch, refine_batch
 from opgen_jax.atg.starts import sample_starts
@@ -132,9 +133,10 @@ def generate_trajectories(
       table_violation_fraction, min_clearance, dropped, planner_infeasible, reseeded,
       mean_path_length, max_step_rotation_deg, max_step_length, the view and turning statistics
       of `atg.stats.trajectory_stats` (against `task.mesh`, the mesh the method planned with) and,
-      for the "arm" orientation rule, arm_position_error_max_m / arm_endpoint_fix_max_deg (how far
-      the Panda missed the planned positions / the start and goal orientations; the largest over
-      the kept trajectories).
+      wherever the arm's joints ran (the "arm" orientation rule, and anchors with
+      `cfg.anchor_orientation == "arm"`: `atg.curves.uses_arm`), arm_position_error_max_m /
+      arm_endpoint_fix_max_deg (how far the Panda missed the planned positions / the start and goal
+      orientations; the largest over the kept trajectories).
     """
     from opgen_jax.world.task import default_T_eef_cam
 
@@ -268,7 +270,7 @@ def generate_trajectories(
     rot_steps = _rotation_steps_deg(poses, ends_np)
     view = trajectory_stats(poses, ends_np, bottleneck, np.asarray(target), np.asarray(T_ec),
                             intrinsics or Intrinsics.from_fov(70.0, 64, 64), object_points(task.mesh), n_app)
-    if spec.orientation == "arm":
+    if uses_arm(curve_spec, cfg):
         pos_err, fix = (np.asarray(a)[kept_idx] for a in arm_residuals(curves))
         view["arm_position_error_max_m"] = float(pos_err.max())
         view["arm_endpoint_fix_max_deg"] = float(np.rad2deg(fix.max()))

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from opgen_jax.atg import VARIANTS, ATGConfig, generate_trajectories, refocus, sample_starts
-from opgen_jax.atg.curves import anchor_positions, batch_curves, geodesic_rotation
+from opgen_jax.atg.curves import anchor_positions, batch_curves, geodesic_rotation, uses_arm
 from opgen_jax.atg.planner import PlanContext, linear_paths
 from opgen_jax.collision import WarpMesh, bake_sdf, eef_spheres
 from opgen_jax.world.task import default_T_eef_cam
@@ -187,7 +187,10 @@ def test_stats_are_complete_and_in_range(runs, variant):
         assert 0.0 <= st[k] <= 1.0
     assert 0.0 <= st["axis_miss_median_m"] <= st["axis_miss_p95_m"]
     assert st["rot_steps_near_goal"] > 0 and st["rot_step_near_goal_mean_deg"] <= st["rot_step_near_goal_p95_deg"] + 1e-9
-    assert ("arm_position_error_max_m" in st) == (VARIANTS[variant].orientation == "arm")
+    # the arm's residuals wherever its joints ran: every variant under the default anchor rule
+    assert ("arm_position_error_max_m" in st) == uses_arm(VARIANTS[variant], CFG)
+    if uses_arm(VARIANTS[variant], CFG):
+        assert 0.0 <= st["arm_position_error_max_m"] < 0.1 and 0.0 <= st["arm_endpoint_fix_max_deg"] < 90.0
 
 
 def test_anchor_orientation_arm_keeps_the_focus_and_changes_only_the_roll(scene):
@@ -200,7 +203,8 @@ def test_anchor_orientation_arm_keeps_the_focus_and_changes_only_the_roll(scene)
     out = {}
     for source in ("geodesic", "arm"):
         cfg = dataclasses.replace(CFG, variant="op", vrf_perturb_deg=0.0, anchor_orientation=source)
-        traj, _ = generate_trajectories(jax.random.key(3), task, sdf, handle, cfg)
+        traj, st = generate_trajectories(jax.random.key(3), task, sdf, handle, cfg)
+        assert ("arm_position_error_max_m" in st) == (source == "arm")  # the arm ran only for "arm"
         out[source] = {tuple(np.round(s, 6)): a for s, a in zip(traj.starts, traj.anchors, strict=True)}
     common = sorted(set(out["geodesic"]) & set(out["arm"]))
     assert common, "no start kept by both"
