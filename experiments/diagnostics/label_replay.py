@@ -129,22 +129,61 @@ def replay(overrides: list[str], labels: list[str], n_starts: int | None = None,
         b = np.asarray(demo.bottleneck_pose, np.float64)
         for spec, acfg in augs.items():
             lab = label_trajectories(poses, ends, b, acfg)
-            policy = label_replay_policy(sim, lab["eef_pose"], lab["action"], rot_weight_m=rot_weight_m)
+            record: list = []
+            policy = label_replay_policy(sim, lab["eef_pose"], lab["action"], rot_weight_m=rot_weight_m,
+                                         record=record)
             t0 = time.perf_counter()
             res = evaluate_policy(policy, pipe.task, ev, jax.random.key(0), simulator=sim,
                                   T_eef_cam=demo.T_eef_cam, intrinsics=demo.intrinsics)
             summ = stop_summaries(res)
+            cov = coverage(record, b)
             out["labels"][spec] = {"results": res, "stops": summ, "num_points": int(len(lab["eef_pose"])),
+                                   "coverage": cov,
                                    "augment": {k: getattr(acfg, k) for k in AUGMENT_KEYS},
                                    **near_facts(lab["eef_pose"], lab["episode_ends"], b, lab["gripper"])}
             log(f"[replay] {spec}: " + ", ".join(
                 f"{w} {res[w]['successes']}/{res[w]['n']} < 1 cm, median stop {summ[w]['median_cm'] or float('nan'):.2f} cm"
                 for w in ("narrow", "omni")) + f" ({time.perf_counter() - t0:.0f} s)")
+            log("[replay]   nearest dataset pose, median (p90): " + "; ".join(
+                f"{band} {c['position_cm']['median']:.2f} ({c['position_cm']['p90']:.2f}) cm, "
+                f"{c['angle_deg']['median']:.1f} ({c['angle_deg']['p90']:.1f})°" for band, c in cov.items()))
     return out
 
 
 ATG_KEYS = ("approach_m", "approach_cone_deg", "approach_rot_deg", "anchor_orientation")
 AUGMENT_KEYS = ("gripper_radius", "close_radius", "densify_radius", "densify_step")
+COVERAGE_BANDS_M = ((0.0, 0.01), (0.01, 0.03), (0.03, 0.08), (0.08, 0.15))
+
+
+def coverage(record: list, bottleneck, bands=COVERAGE_BANDS_M) -> dict:
+    """How well the dataset covers the states the memoriser's rollouts visit: per distance band
+    (m from the bottleneck), the number of visited poses and the median / p90 of the position
+    distance (cm) and angle (deg) to the dataset pose it acted on. `record` is
+    `label_replay_policy`'s (one `(poses, distance, angle)` per call); a rollout that has ended
+    repeats its last pose, and those repeats are counted once."""
+    import numpy as np
+
+    b = np.asarray(bottleneck, np.float64)[4:7]
+    rows, prev = [], None
+    for E, d, g in record:
+        E = np.asarray(E, np.float64)
+        new = np.ones(len(E), bool) if prev is None or prev.shape != E.shape else np.any(E != prev, axis=-1)
+        rows.append(np.stack([np.linalg.norm(E[:, 4:7] - b, axis=-1), d, g], axis=-1)[new])
+        prev = E
+    a = np.concatenate(rows) if rows else np.zeros((0, 3))
+
+    def q(v, p):
+        return float(np.percentile(v, p)) if len(v) else float("nan")
+
+    out = {}
+    for lo, hi in bands:
+        r = a[(a[:, 0] >= lo) & (a[:, 0] < hi)]
+        out[f"{100 * lo:g}-{100 * hi:g} cm"] = {
+            "poses": int(len(r)),
+            "position_cm": {"median": q(100 * r[:, 1], 50), "p90": q(100 * r[:, 1], 90)},
+            "angle_deg": {"median": q(np.degrees(r[:, 2]), 50), "p90": q(np.degrees(r[:, 2]), 90)},
+        }
+    return out
 
 
 def _seed(out: dict) -> int:

@@ -7,7 +7,9 @@ one of them arrives at the other's orientation or beside it. This script measure
 on a config's ATG trajectories (planned on the task's true mesh, as `label_replay.py` plans them):
 for every pose in a distance band from the bottleneck, the nearest pose *of another trajectory* by
 position, the angle between the two orientations, and the angle between their next-step rotations
-(the rotation part of the action labels, `E_i^-1 E_{i+1}`).
+(the rotation part of the action labels, `E_i^-1 E_{i+1}`). Per band it also gives every pose's own
+angle to the bottleneck's orientation (how much turning is left) and the size of its next-step
+rotation (how much its label turns).
 
     python experiments/diagnostics/roll_agreement.py preset=paper task=drill [overrides] [--json f.json]
 
@@ -44,6 +46,9 @@ def agreement(poses, ends, bottleneck, bands=BANDS_M) -> dict:
     step[last] = 0.0
     d = np.linalg.norm(poses[:, 4:7] - np.asarray(bottleneck, np.float64)[4:7], axis=-1)
     tree = cKDTree(poses[:, 4:7])
+    R_goal = Rotation.from_quat(np.asarray(bottleneck, np.float64)[[1, 2, 3, 0]])
+    to_goal = np.rad2deg((R.inv() * R_goal).magnitude())
+    step_size = np.rad2deg(np.linalg.norm(step, axis=-1))
     out = {}
     for lo, hi in bands:
         idx = np.flatnonzero((d >= lo) & (d < hi) & ~last)
@@ -64,11 +69,15 @@ def agreement(poses, ends, bottleneck, bands=BANDS_M) -> dict:
             rows.append((dist[np.argmax(other)], ang, dstep))
         a = np.asarray(rows, np.float64).reshape(-1, 3)
         med, p90 = (np.percentile(a, q, axis=0) if len(a) else np.full(3, np.nan) for q in (50, 90))
+        own = np.stack([to_goal[idx], step_size[idx]], axis=-1)
+        o_med, o_p90 = (np.percentile(own, q, axis=0) if len(own) else np.full(2, np.nan) for q in (50, 90))
         out[f"{100 * lo:g}-{100 * hi:g} cm"] = {
             "poses": int(len(a)),
             "neighbour_m": {"median": float(med[0]), "p90": float(p90[0])},
             "orientation_deg": {"median": float(med[1]), "p90": float(p90[1])},
             "step_rotation_diff_deg": {"median": float(med[2]), "p90": float(p90[2])},
+            "to_goal_deg": {"median": float(o_med[0]), "p90": float(o_p90[0])},
+            "step_rotation_deg": {"median": float(o_med[1]), "p90": float(o_p90[1])},
         }
     return out
 
@@ -97,7 +106,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{band:>9}: {r['poses']:5d} poses, neighbour {100 * r['neighbour_m']['median']:.2f} cm, "
               f"orientation {r['orientation_deg']['median']:.1f}° (p90 {r['orientation_deg']['p90']:.1f}°), "
               f"next-step rotation diff {r['step_rotation_diff_deg']['median']:.2f}° "
-              f"(p90 {r['step_rotation_diff_deg']['p90']:.2f}°)")
+              f"(p90 {r['step_rotation_diff_deg']['p90']:.2f}°); own: to the goal's orientation "
+              f"{r['to_goal_deg']['median']:.1f}° (p90 {r['to_goal_deg']['p90']:.1f}°), step rotation "
+              f"{r['step_rotation_deg']['median']:.2f}° (p90 {r['step_rotation_deg']['p90']:.2f}°)")
     if args.json:
         args.json.write_text(json.dumps(res, indent=1))
     return 0

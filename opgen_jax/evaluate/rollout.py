@@ -379,6 +379,7 @@ def label_replay_policy(
     actions: np.ndarray,
     *,
     rot_weight_m: float = 0.02,
+    record: list | None = None,
 ) -> PolicyFn:
     """A privileged policy that memorises a dataset perfectly: at the pose the simulator just
     rendered (`simulator.last_poses`) it returns the action chunk of the dataset's nearest pose,
@@ -394,6 +395,9 @@ def label_replay_policy(
       eef_poses: `(K, 7)` wxyz_xyz dataset poses.
       actions: `(K, H, 7)` their action chunks (`augment.stage.label_trajectories`).
       rot_weight_m: metres per radian of rotation in the nearest-pose distance.
+      record: if given, each call appends `(poses (N, 7), position distance (N,) m, angle (N,) rad)`:
+        where the policy was and how far its nearest dataset pose lay (a diagnostic of how well
+        the dataset covers the states the rollouts visit).
 
     Returns:
       `policy_fn(images, key) -> (N, H, 7)`.
@@ -409,6 +413,14 @@ def label_replay_policy(
         dp = jnp.linalg.norm(E[:, None, 4:7] - P[None, :, 4:7], axis=-1)
         dot = jnp.abs(jnp.einsum("nq,kq->nk", E[:, :4], P[:, :4]))
         ang = 2.0 * jnp.arccos(jnp.clip(dot, 0.0, 1.0))
-        return A[jnp.argmin(dp + rot_weight_m * ang, axis=1)]
+        i = jnp.argmin(dp + rot_weight_m * ang, axis=1)
+        rows = jnp.arange(E.shape[0])
+        return A[i], dp[rows, i], ang[rows, i]
 
-    return _from_rendered_poses(simulator, nearest, "label_replay_policy")
+    def act(E):
+        a, d, g = nearest(E)
+        if record is not None:
+            record.append((np.asarray(E), np.asarray(d), np.asarray(g)))
+        return a
+
+    return _from_rendered_poses(simulator, act, "label_replay_policy")

@@ -245,5 +245,11 @@ def test_label_replay_picks_the_nearest_pose_by_position_and_rotation():
     np.testing.assert_array_equal(picked, [1.0, 2.0, 1.0])  # rotation decides: 1.57 rad x 2 cm > 2 mm
     picked0 = np.asarray(label_replay_policy(sim, P, A, rot_weight_m=0.0)(None, None))[:, 0, 0]
     np.testing.assert_array_equal(picked0, [1.0, 1.0, 2.0])  # position alone
+    rec = []
+    label_replay_policy(sim, P, A, rot_weight_m=0.02, record=rec)(None, None)
+    (E, d, g), = rec  # one call: where it was, and how far the chosen pose lay
+    np.testing.assert_allclose(E, sim.last_poses, atol=1e-6)
+    np.testing.assert_allclose(d, [0.004, 0.006, 0.006], atol=1e-6)
+    np.testing.assert_allclose(np.degrees(g), [10.0, 10.0, 0.0], atol=0.05)
     with pytest.raises(ValueError, match="actions"):
         label_replay_policy(sim, P, A[:1])

@@ -134,7 +134,8 @@ ROLL = Path(__file__).resolve().parents[2] / "experiments" / "diagnostics" / "ro
 def test_roll_agreement_on_two_straight_trajectories():
     """Two parallel straight approaches 5 mm apart, one rolled 10° about its path and turning 1° a
     step more: every pose's nearest other-trajectory pose is 5 mm away, 10° off in orientation (up
-    to the turn accumulated since), and its next-step rotation differs by 1°."""
+    to the turn accumulated since), and its next-step rotation differs by 1°; the poses' own angles
+    to the bottleneck's orientation and step rotations are those of the two trajectories."""
     import numpy as np
     from scipy.spatial.transform import Rotation
 
@@ -157,3 +158,31 @@ def test_roll_agreement_on_two_straight_trajectories():
     assert r["step_rotation_diff_deg"]["median"] == pytest.approx(1.0, abs=1e-3)
     # trajectory 2 at step i is rolled 10 + i degrees: its distance band holds steps ~36-50
     assert 40.0 < r["orientation_deg"]["median"] < 65.0
+    # each pose's own: trajectory 1 holds the bottleneck's orientation and never turns; trajectory
+    # 2 is 46-60 deg from it in the band and turns 1 deg a step
+    assert r["step_rotation_deg"]["p90"] == pytest.approx(1.0, abs=1e-3)
+    assert r["step_rotation_deg"]["median"] < 1.0 + 1e-3
+    assert 45.0 < r["to_goal_deg"]["p90"] < 61.0
+
+
+def test_coverage_bands_and_counts_a_finished_rollout_once(lr):
+    """`coverage`: two rollouts, 2 cm and 5 cm from the bottleneck, 1 and 3 mm from the poses they
+    acted on; the first then stops and repeats its pose, which counts once."""
+    import numpy as np
+
+    def pose(z):
+        return [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, z]
+
+    b = pose(0.0)
+    rec = [
+        (np.array([pose(0.02), pose(0.05)]), np.array([0.001, 0.003]), np.radians([2.0, 6.0])),
+        (np.array([pose(0.02), pose(0.04)]), np.array([0.001, 0.002]), np.radians([2.0, 4.0])),  # first repeats
+        (np.array([pose(0.02), pose(0.005)]), np.array([0.001, 0.0005]), np.radians([2.0, 1.0])),
+    ]
+    cov = lr.coverage(rec, b)
+    assert [cov[k]["poses"] for k in ("0-1 cm", "1-3 cm", "3-8 cm", "8-15 cm")] == [1, 1, 2, 0]
+    assert cov["1-3 cm"]["position_cm"]["median"] == pytest.approx(0.1)
+    assert cov["3-8 cm"]["position_cm"]["median"] == pytest.approx(0.25)
+    assert cov["3-8 cm"]["angle_deg"]["median"] == pytest.approx(5.0)
+    assert cov["0-1 cm"]["angle_deg"]["p90"] == pytest.approx(1.0)
+    assert np.isnan(cov["8-15 cm"]["position_cm"]["median"])
