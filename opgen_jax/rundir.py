@@ -240,8 +240,16 @@ def load_task(cfg: OpgenConfig):
     return get_task(cfg.task.name, mesh_path=cfg.task.mesh, scale=cfg.task.scale, seed=cfg.seed)
 
 
+# Config keys an older version wrote that no longer exist; `load_config` drops them, so that the
+# run folders made then still read back (their artefacts are what those values made).
+RETIRED_KEYS = (
+    ("atg", "arm_blend"),  # 2026-12-21: the arm's joint path no longer blends into the goal (atg.arm)
+)
+
+
 def load_config(run_dir: str | os.PathLike) -> OpgenConfig:
-    """The typed config of a run, from its `config.yaml` over the schema's defaults.
+    """The typed config of a run, from its `config.yaml` over the schema's defaults (less the
+    `RETIRED_KEYS`).
 
     A config written before methods were configs (no `method_spec`) gets the spec of its
     method's file in opgen_jax/configs/method/.
@@ -261,6 +269,9 @@ def load_config(run_dir: str | os.PathLike) -> OpgenConfig:
         raise FileNotFoundError(f"{path} does not exist: not a run folder (or an unfinished one)")
     try:
         raw = OmegaConf.load(path)
+        for group, key in RETIRED_KEYS:  # written by an older version; the schema no longer has them
+            if key in raw.get(group, {}):
+                raw[group].pop(key)
         layers = [schema()]
         method_file = METHOD_DIR / f"{raw.get('method', 'op_gen')}.yaml"
         if "method_spec" not in raw and method_file.exists():

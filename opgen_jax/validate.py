@@ -195,6 +195,9 @@ RULES: list[tuple[str, Callable, str]] = [
      "must be (low, high) metres with 0 < low <= high, or null"),
     ("atg.elevation_deg", _pair(-90, 90), "must be (low, high) degrees in [-90, 90], low <= high, or null"),
     ("atg.reseed_rounds", *_NONNEG), ("atg.check_points", lambda v: v >= 2, "must be >= 2"),
+    ("atg.arm_base_distance", *_POS),
+    ("atg.arm_base_azimuths_deg", lambda v: len(v) >= 1, "must list at least one azimuth (degrees)"),
+    ("atg.arm_iters", *_NONNEG), ("atg.arm_start_iters", *_NONNEG), ("atg.arm_damping", *_POS),
     ("augment.num_points", *_POS), ("augment.horizon", *_POS), ("augment.gripper_radius", *_POS),
     ("augment.oversample_fraction", _unit, "must be in [0, 1)"), ("augment.render_batch", *_POS),
     ("augment.close_radius", lambda v: v is None or v > 0, "must be > 0 metres, or null (= augment.gripper_radius)"),
@@ -326,7 +329,7 @@ def validate_config(cfg, command: str | None = None) -> None:
       ConfigError, DemoError, AssetError: naming the key, the value and what is valid.
     """
     from opgen_jax.atg import VARIANTS
-    from opgen_jax.atg.config import ANCHOR_ORIENTATIONS
+    from opgen_jax.atg.config import ANCHOR_ORIENTATIONS, ARM_BASES
     from opgen_jax.evaluate.config import PHYSICS_BACKENDS, SIMULATORS
     from opgen_jax.generation.registry import generator_names
     from opgen_jax.methods import AUGMENT_RENDERERS, method_names
@@ -340,6 +343,7 @@ def validate_config(cfg, command: str | None = None) -> None:
     _choice("atg.variant", cfg.atg.variant, list(VARIANTS))
     _choice("atg.centre", cfg.atg.centre, ["estimate", "truth"])
     _choice("atg.anchor_orientation", cfg.atg.anchor_orientation, list(ANCHOR_ORIENTATIONS))
+    _choice("atg.arm_base", cfg.atg.arm_base, list(ARM_BASES))
     if cfg.atg.centre == "truth":
         from opgen_jax.generation.stage import READS_TRUTH
 

@@ -1,9 +1,12 @@
 """A Franka Panda arm in JAX: forward kinematics, geometric Jacobian, damped-least-squares IK.
 
-The `mp_only` and `mp_vrf` variants take their orientations from this arm (see `atg.variants`): a
-motion planner moves the arm's joints, and the EEF orientation is whatever the joints give; it
-does not look at the object. Hand-written because no JAX library ships the Panda's kinematics,
-and the stage needs it vmapped and jitted over hundreds of paths.
+The `mp_only` and `mp_vrf` variants take their orientations from this arm, and so do `op`'s anchors
+before re-focus (see `atg.variants`): a motion planner moves the arm's joints, and the EEF
+orientation is whatever the joints give; it does not look at the object. Per trajectory the base
+is placed where the arm reaches the start and the goal (`place_base`), the two configurations are
+solved (`endpoint_configurations`), and the joints move on the line between them while the TCP
+follows the planned path (`joint_path`). Hand-written because no JAX library ships the Panda's
+kinematics, and the stage needs it vmapped and jitted over hundreds of paths.
 
 Kinematic parameters are Franka's published modified (Craig) Denavit-Hartenberg table
 (https://frankaemika.github.io/docs/control_parameters.html, "Denavit-Hartenberg parameters"),
@@ -31,6 +34,8 @@ __all__ = [
     "panda_jacobian",
     "ik_step",
     "ik_pose",
+    "endpoint_configurations",
+    "place_base",
     "joint_path",
 ]
 
@@ -54,6 +59,8 @@ PANDA_Q_READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, 
 # Weight (m per rad) of the orientation rows in the path's IK, below 1 so that the planned position
 # wins where both cannot be met.
 ROT_WEIGHT = 0.2
+# An endpoint counts as reached below this pose error (m, with 0.1 m per rad of orientation).
+REACHED = 1e-3
 # wxyz_xyz: the Franka Hand's TCP in the flange frame.
 PANDA_T_FLANGE_TCP = np.array([np.cos(-np.pi / 8), 0.0, 0.0, np.sin(-np.pi / 8), 0.0, 0.0, 0.1034])
 
@@ -173,49 +180,101 @@ def ik_pose(target: jax.Array, T_world_base: jax.Array, iters: int, damping: flo
         return solve(q_init)
     qs = jax.vmap(solve)(_seeds(T.translation(), T_world_base))
 
-    def err(q):
-        F = panda_fk(q, T_world_base)
-        return jnp.linalg.norm(F.translation() - T.translation()) + 0.1 * jnp.linalg.norm(
-            (F.rotation().inverse() @ T.rotation()).log())
-
-    return qs[jnp.argmin(jax.vmap(err)(qs))]
+    return qs[jnp.argmin(jax.vmap(lambda q: _pose_error(q, T, T_world_base))(qs))]
 
 
-def joint_path(positions, u, start, goal, T_world_base, *, blend: float, iters: int, start_iters: int, damping: float):
-    """Joints along a planned path: position-only IK, warm-started, blending into the goal pose.
+def _pose_error(q, target: jaxlie.SE3, T_world_base) -> jax.Array:
+    """Position error (m) plus 0.1 m per rad of orientation error of the TCP at joints `q`."""
+    F = panda_fk(q, T_world_base)
+    return jnp.linalg.norm(F.translation() - target.translation()) + 0.1 * jnp.linalg.norm(
+        (F.rotation().inverse() @ target.rotation()).log())
 
-    Stands for a planner that optimises joint motion and collisions only: the first configuration
-    reaches the start pose; each next one is `iters` minimum-norm IK steps from the previous one
-    towards the next waypoint's position (orientation free), except over the last `blend` of the
-    path, where each waypoint also removes a share of the remaining orientation error so that it
-    decays smoothly (as 1 - smoothstep) to zero: the arm arrives in the goal pose.
+
+def _linear_path_deviation(q0, qg, positions, u, T_world_base) -> jax.Array:
+    """Largest distance (m) between the planned positions and the TCP of the joint-space line
+    `q0 + u (qg - q0)` at the same arc-length fractions."""
+    ql = q0[None] + u[:, None] * (qg - q0)[None]
+    p = jax.vmap(lambda q: panda_fk(q, T_world_base).translation())(ql)
+    return jnp.max(jnp.linalg.norm(p - positions, axis=-1))
+
+
+def endpoint_configurations(positions, u, start, goal, T_world_base, *, iters: int, damping: float):
+    """The arm's start and goal configurations, as a joint-space planner would take them.
+
+    The start is the best of 8 seeded full-pose IK solutions (`ik_pose`). The goal is solved from
+    the start configuration and from the same 8 seeds; of the solutions that reach it (1 mm, with
+    0.1 m per rad of orientation), the one whose joint-space line from the start runs nearest the
+    planned positions (a goal on another branch of the arm's redundancy makes the joints sweep
+    far from the plan: measured on the drill's paths, 55 cm at p90 for the first solution found).
+
+    Returns:
+      q0, qg: `(7,)` joints; err: endpoint pose error (m; 0 where both are reached);
+      dev: the joint-space line's largest distance from the planned positions (m).
+    """
+    S, G = jaxlie.SE3(start), jaxlie.SE3(goal)
+    q0 = ik_pose(start, T_world_base, iters, damping)
+    seeds = jnp.concatenate([q0[None], _seeds(G.translation(), T_world_base)])
+    qgs = jax.vmap(lambda q: jax.lax.fori_loop(
+        0, iters, lambda _, qq: ik_step(qq, G.translation(), G.rotation(), 1.0, T_world_base, damping), q))(seeds)
+    eg = jax.vmap(lambda q: _pose_error(q, G, T_world_base))(qgs)
+    dev = jax.vmap(lambda q: _linear_path_deviation(q0, q, positions, u, T_world_base))(qgs)
+    j = jnp.argmin(jnp.where(eg < REACHED, dev, 10.0 + eg))
+    return q0, qgs[j], _pose_error(q0, S, T_world_base) + eg[j], dev[j]
+
+
+def place_base(positions, u, start, goal, bases, *, iters: int, damping: float):
+    """Chooses the arm's base among candidate poses: of those from which the arm reaches both the
+    start and the goal, the one whose joint-space line between them runs nearest the planned path;
+    if none reaches both, the one that comes closest.
+
+    Args:
+      bases: `(m, 7)` candidate base poses.
+
+    Returns:
+      base `(7,)`, q0 `(7,)`, qg `(7,)`.
+    """
+    q0, qg, err, dev = jax.vmap(lambda b: endpoint_configurations(positions, u, start, goal, b, iters=iters,
+                                                                  damping=damping))(bases)
+    i = jnp.argmin(jnp.where(err < 2 * REACHED, dev, 10.0 + err))
+    return bases[i], q0[i], qg[i]
+
+
+def joint_path(positions, u, q0, qg, T_world_base, *, iters: int, damping: float):
+    """Joints along a planned path: the joint-space line from `q0` to `qg`, held on the plan.
+
+    Stands for a planner that moves the arm's joints from the start configuration to the goal's
+    and does not look at the object (the paper's "MP only" takes CuRobo's joint-space paths): the
+    orientation at arc-length fraction `u` is that of the joints `q0 + u (qg - q0)`. The TCP
+    follows the planned (collision-free) positions instead of the line's own: each waypoint takes
+    the line's joint increment from the previous waypoint's joints, then `iters` damped-least-
+    squares steps towards the planned position and the line's orientation (rotation rows at
+    `ROT_WEIGHT` m/rad, so that where both cannot be met the position wins; with 7 joints both
+    usually can). The path starts in `q0` and, where the goal is reached, ends in the goal pose.
+
+    An earlier rule (to 2026-12-21) followed the positions with the orientation free and blended
+    into the goal's over the last 30 % of the path: it turned the camera 12-20 degrees per step
+    there, and missed planned positions by more than 2 cm on about half the paper preset's paths
+    (docs/ablations.md).
 
     Args:
       positions: `(k, 3)` planned waypoints.
       u: `(k,)` their arc-length fractions in [0, 1].
-      start, goal: `(7,)` endpoint poses.
+      q0, qg: `(7,)` start and goal configurations (`endpoint_configurations`).
       T_world_base: `(7,)` base pose.
 
     Returns:
       `(k, 7)` joints.
     """
-    q0 = ik_pose(start, T_world_base, start_iters, damping)
-    R_goal = jaxlie.SE3(goal).rotation()
-    x = jnp.clip((u - (1.0 - blend)) / max(blend, 1e-6), 0.0, 1.0)
-    w = x * x * (3.0 - 2.0 * x)
-    # Fraction of the remaining orientation error to remove at each waypoint, so that it decays as
-    # (1 - w): ramping the IK's rotation weight instead acts like a step (with 4 redundant joints
-    # any weight above the damping corrects the whole error at once).
-    beta = jnp.where(w[1:] > 0, (w[1:] - w[:-1]) / jnp.maximum(1.0 - w[:-1], 1e-6), 0.0)
+    qlin = q0[None] + u[:, None] * (qg - q0)[None]
+    R_lin = jax.vmap(lambda q: panda_fk(q, T_world_base).rotation().wxyz)(qlin)
+    lo, hi = jnp.asarray(PANDA_Q_MIN, q0.dtype), jnp.asarray(PANDA_Q_MAX, q0.dtype)
 
     def step(q, inp):
-        p, b = inp
-        R = panda_fk(q, T_world_base).rotation()
-        R_t = R @ jaxlie.SO3.exp(b * (R.inverse() @ R_goal).log())
-        # rotation rows at 0.2 m/rad: where both cannot be met, the planned position wins
-        on = ROT_WEIGHT * (b > 0).astype(q.dtype)
-        q = jax.lax.fori_loop(0, iters, lambda _, qq: ik_step(qq, p, R_t, on, T_world_base, damping), q)
+        p, R, dq = inp
+        q = jnp.clip(q + dq, lo, hi)
+        q = jax.lax.fori_loop(0, iters, lambda _, qq: ik_step(qq, p, jaxlie.SO3(R), ROT_WEIGHT, T_world_base,
+                                                              damping), q)
         return q, q
 
-    _, qs = jax.lax.scan(step, q0, (positions[1:], beta))
+    _, qs = jax.lax.scan(step, q0, (positions[1:], R_lin[1:], qlin[1:] - qlin[:-1]))
     return jnp.concatenate([q0[None], qs], axis=0)

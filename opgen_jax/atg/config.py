@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 
-__all__ = ["ATGConfig", "ANCHOR_ORIENTATIONS"]
+__all__ = ["ATGConfig", "ANCHOR_ORIENTATIONS", "ARM_BASES"]
 
 ANCHOR_ORIENTATIONS = ("arm", "geodesic")  # `ATGConfig.anchor_orientation`'s values
+ARM_BASES = ("auto", "fixed")  # `ATGConfig.arm_base`'s values
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,14 +62,20 @@ class ATGConfig:
       radius, elevation_deg: override the task's `Workspace` ranges when not None.
       reseed_rounds: extra planning rounds (fresh seeds) for starts that failed.
       check_points: poses per trajectory for the exact collision check before resampling.
-      arm_base_xy: (x, y) offset (m, world) of the Franka Panda's base from the object centre, on
-        the table, facing the object; the "arm" orientation rule (`mp_only`, `mp_vrf`) follows the
-        path with this arm. The default stands it on the demonstration's side (-y for the built-in
-        tasks).
-      arm_blend: fraction of the path (arc length, at the end) over which the arm's orientation
-        blends from free into the goal orientation.
+      arm_base: where the Franka Panda's base stands, for the "arm" orientation rule (`mp_only`,
+        `mp_vrf`, and the anchors under `anchor_orientation="arm"`): "auto" (the default) chooses,
+        per trajectory, among bases `arm_base_distance` from the object centre at
+        `arm_base_azimuths_deg` from the start's azimuth, the one that reaches the start and the
+        goal and whose joint-space path between them runs nearest the planned path
+        (`atg.arm.place_base`); "fixed" stands it at `arm_base_xy` for every trajectory.
+      arm_base_xy: (x, y) offset (m, world) of the base from the object centre with
+        `arm_base="fixed"`, on the table, facing the object (-y: the built-in tasks' demonstration
+        side).
+      arm_base_distance: the base's distance (m) from the object centre with `arm_base="auto"`.
+      arm_base_azimuths_deg: the candidate bases' azimuths (deg) about the object centre, from
+        the start's, with `arm_base="auto"`.
       arm_iters: damped-least-squares IK steps per waypoint (warm-started from the previous one).
-      arm_start_iters: IK steps for the start configuration (from Franka's ready pose).
+      arm_start_iters: IK steps for the start and the goal configurations (from 8 seeds each).
       arm_damping: damping of the IK (rad-scale; larger moves the joints less per step).
       centre: the object centre the trajectories use (start shell, start look-at, re-focus target):
         "estimate" (the default, every method's: from the demo's masks, `generation.centre`) or
@@ -115,8 +122,10 @@ class ATGConfig:
     elevation_deg: tuple[float, float] | None = None
     reseed_rounds: int = 1
     check_points: int = 128
+    arm_base: str = "auto"
     arm_base_xy: tuple[float, float] = (0.0, -0.3)
-    arm_blend: float = 0.3
+    arm_base_distance: float = 0.4
+    arm_base_azimuths_deg: tuple[float, ...] = (-90.0, 90.0, -45.0, 45.0, -135.0, 135.0, 0.0, 180.0)
     arm_iters: int = 6
     arm_start_iters: int = 100
     arm_damping: float = 0.05
@@ -128,8 +137,20 @@ class ATGConfig:
         that of the config itself). The approach options are left out while they are 0, the
         centre while it is the estimate and the anchors' orientation while it is the geodesic (the
         only one before the option), so a run folder made before they existed keeps its key:
-        its trajectories are what those values make."""
+        its trajectories are what those values make. Where the arm does not run (`uses_arm`), its
+        base options are left out and the retired `arm_blend` stands at the value it had, for the
+        same reason: those runs' trajectories did not change with the arm's joint path
+        (2026-12-21)."""
         off = {f for f in ("approach_cone_deg", "approach_rot_deg") if getattr(self, f) == 0}
         off |= {"centre"} if self.centre == "estimate" else set()
         off |= {"anchor_orientation"} if self.anchor_orientation == "geodesic" else set()
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in off}
+        arm = self.anchor_orientation == "arm" or _variant_orientation(self.variant) == "arm"
+        off |= set() if arm else {"arm_base", "arm_base_distance", "arm_base_azimuths_deg"}
+        part = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in off}
+        return part if arm else {**part, "arm_blend": 0.3}
+
+
+def _variant_orientation(name: str) -> str | None:
+    from opgen_jax.atg.variants import VARIANTS
+
+    return VARIANTS[name].orientation if name in VARIANTS else None

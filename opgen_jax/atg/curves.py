@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import jaxlie
 
-from opgen_jax.atg.arm import arm_base_pose, joint_path, panda_fk
+from opgen_jax.atg.arm import arm_base_pose, joint_path, panda_fk, place_base
 from opgen_jax.atg.config import ATGConfig
 from opgen_jax.atg.planner import PlanContext, PlanResult
 from opgen_jax.atg.variants import VariantSpec
@@ -108,12 +108,30 @@ def _arm_rotation(curve: TrajCurve, s) -> jaxlie.SO3:
     return panda_fk(q, curve.base).rotation() @ jaxlie.SO3.exp(fix)
 
 
+def arm_bases(target, start_position, cfg: ATGConfig) -> jax.Array:
+    """`(m, 7)` candidate poses of the arm's base for one trajectory (`cfg.arm_base`).
+
+    "auto": on the table `cfg.arm_base_distance` from the object centre, at each of
+    `cfg.arm_base_azimuths_deg` from the start's azimuth about it, facing the object. A fixed base
+    cannot reach a shell of starts all round the object with the camera on it (measured with the
+    base 0.3 m in front: 22 of 200 mug starts out of reach, on both the near and the far side);
+    a real experiment turns the object in front of the arm instead, and in the object's frame
+    that is the base turning with the start. "fixed": the one base at `cfg.arm_base_xy`.
+    """
+    if cfg.arm_base == "fixed":
+        return arm_base_pose(target, cfg.arm_base_xy, cfg.table_height)[None]
+    az = jnp.arctan2(start_position[1] - target[1], start_position[0] - target[0])
+    a = az + jnp.deg2rad(jnp.asarray(cfg.arm_base_azimuths_deg, jnp.float32))
+    off = cfg.arm_base_distance * jnp.stack([jnp.cos(a), jnp.sin(a)], axis=-1)
+    return jax.vmap(lambda o: arm_base_pose(target, o, cfg.table_height))(off)
+
+
 def _arm(positions, cum, start, goal, cfg: ATGConfig, ctx: PlanContext):
     """Joints, endpoint fix and base of the "arm" rule (see `atg.arm.joint_path`)."""
-    base = arm_base_pose(ctx.target, cfg.arm_base_xy, cfg.table_height)
     u = cum / jnp.maximum(cum[-1], 1e-9)
-    q = joint_path(positions, u, start, goal, base, blend=cfg.arm_blend, iters=cfg.arm_iters,
-                   start_iters=cfg.arm_start_iters, damping=cfg.arm_damping)
+    base, q0, qg = place_base(positions, u, start, goal, arm_bases(ctx.target, positions[0], cfg),
+                              iters=cfg.arm_start_iters, damping=cfg.arm_damping)
+    q = joint_path(positions, u, q0, qg, base, iters=cfg.arm_iters, damping=cfg.arm_damping)
     R_s = panda_fk(q[0], base).rotation()
     R_g = panda_fk(q[-1], base).rotation()
     fix = jnp.stack([(R_s.inverse() @ jaxlie.SO3(start[:4])).log(), (R_g.inverse() @ jaxlie.SO3(goal[:4])).log()])

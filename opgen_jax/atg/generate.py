@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import jaxlie
 import numpy as np
 
-from opgen_jax.atg.config import ANCHOR_ORIENTATIONS, ATGConfig
+from opgen_jax.atg.config import ANCHOR_ORIENTATIONS, ARM_BASES, ATGConfig
 from opgen_jax.atg.curves import (
     allocate_points,
     anchor_positions,
@@ -162,6 +162,11 @@ def generate_trajectories(
     if cfg.anchor_orientation not in ANCHOR_ORIENTATIONS:
         raise ConfigError(f"atg.anchor_orientation={cfg.anchor_orientation!r} is unknown; "
                           f"valid: {', '.join(ANCHOR_ORIENTATIONS)}")
+    if cfg.arm_base not in ARM_BASES:
+        raise ConfigError(f"atg.arm_base={cfg.arm_base!r} is unknown; valid: {', '.join(ARM_BASES)}")
+    if cfg.arm_base == "auto" and not (cfg.arm_base_distance > 0 and len(cfg.arm_base_azimuths_deg) > 0):
+        raise ConfigError(f"atg.arm_base=auto needs atg.arm_base_distance > 0 (got {cfg.arm_base_distance}) and at "
+                          f"least one of atg.arm_base_azimuths_deg (got {list(cfg.arm_base_azimuths_deg)})")
     if cfg.approach_m < 0:
         raise ConfigError(f"atg.approach_m={cfg.approach_m} must be >= 0 (metres)")
     # the planner aims at the pre-grasp pose; the straight approach is appended after resampling

@@ -21,8 +21,8 @@ starts, same planner for all but `linear`; docs/ablations.md has the long form):
   anchors, geodesic between them.
 - `mp_only`, "MP only": "using only motion planning (MP only), without VRF or SLERP
   interpolation". The planner's own poses: planned positions, orientations from a Franka Panda
-  arm following the path with minimum joint motion (`atg.arm.joint_path`), ending in the goal
-  pose; no anchors, no SLERP, no re-focus. The orientation neither faces the object nor follows
+  whose joints move on the joint-space line from the start's configuration to the goal's while
+  its TCP follows the path (`atg.arm.joint_path`); no anchors, no SLERP, no re-focus. The orientation neither faces the object nor follows
   the start-goal geodesic (a motion planner optimising joints for smoothness and collision does
   not look at the object). It differs from `no_vrf` by the SLERP between anchors only, as in
   the paper's words.

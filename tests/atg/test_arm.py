@@ -11,10 +11,12 @@ from opgen_jax.atg.arm import (
     PANDA_Q_MAX,
     PANDA_Q_MIN,
     arm_base_pose,
+    endpoint_configurations,
     ik_pose,
     joint_path,
     panda_fk,
     panda_jacobian,
+    place_base,
 )
 
 # Body offsets and quaternions of MuJoCo Menagerie's franka_emika_panda/panda.xml (Apache-2.0), the
@@ -70,28 +72,93 @@ def test_ik_reaches_poses_of_known_configurations():
     assert np.all(np.asarray(qs) >= PANDA_Q_MIN - 1e-6) and np.all(np.asarray(qs) <= PANDA_Q_MAX + 1e-6)
 
 
-def test_joint_path_tracks_positions_frees_orientation_and_ends_in_the_goal():
-    centre = jnp.array([0.0, 0.0, 0.06])
-    base = arm_base_pose(centre, (0.0, -0.3), 0.0)
-    q_s = jnp.asarray([0.3, -0.3, 0.1, -2.0, 0.1, 2.0, 0.7], jnp.float32)
-    q_g = jnp.asarray([-0.2, 0.1, -0.1, -1.8, 0.0, 1.9, 0.9], jnp.float32)
+def _plan(base, q_s, q_g, bow_m=0.08, k=24):
+    """A planned path between the poses of joints `q_s` and `q_g`: the straight line between their
+    TCP positions, bowed up by `bow_m` in the middle; and its arc-length fractions."""
     start, goal = panda_fk(q_s, base).wxyz_xyz, panda_fk(q_g, base).wxyz_xyz
-    k = 24
     t = jnp.linspace(0.0, 1.0, k)
-    bow = jnp.sin(jnp.pi * t)[:, None] * jnp.array([0.0, 0.0, 0.08])
+    bow = jnp.sin(jnp.pi * t)[:, None] * jnp.array([0.0, 0.0, bow_m])
     pos = start[4:] + t[:, None] * (goal[4:] - start[4:]) + bow
     seg = jnp.linalg.norm(jnp.diff(pos, axis=0), axis=-1)
-    u = jnp.concatenate([jnp.zeros(1), jnp.cumsum(seg)]) / jnp.sum(seg)
-    qs = jax.jit(lambda: joint_path(pos, u, start, goal, base, blend=0.3, iters=8, start_iters=100, damping=0.05))()
+    return start, goal, pos, jnp.concatenate([jnp.zeros(1), jnp.cumsum(seg)]) / jnp.sum(seg)
+
+
+Q_S = jnp.asarray([0.3, -0.3, 0.1, -2.0, 0.1, 2.0, 0.7], jnp.float32)
+Q_G = jnp.asarray([-0.6, 0.2, 0.6, -1.6, -0.5, 2.3, 1.5], jnp.float32)  # its line is 5 deg off the geodesic
+
+
+def _angle(a: jaxlie.SO3, b: jaxlie.SO3) -> np.ndarray:
+    return np.asarray(jnp.linalg.norm((a.inverse() @ b).log(), axis=-1))
+
+
+def test_joint_path_holds_the_joint_space_lines_orientation_on_the_planned_positions():
+    base = arm_base_pose(jnp.array([0.0, 0.0, 0.06]), (0.0, -0.3), 0.0)
+    start, goal, pos, u = _plan(base, Q_S, Q_G)
+    qs = jax.jit(lambda: joint_path(pos, u, Q_S, Q_G, base, iters=6, damping=0.05))()
     T = jax.vmap(lambda q: panda_fk(q, base))(qs)
-    err = np.linalg.norm(np.asarray(T.translation() - pos), axis=-1)
-    assert err[1:-1].max() < 5e-3  # position-only IK follows the path
-    R_g = jaxlie.SO3(goal[:4])
-    assert float(jnp.linalg.norm((jaxlie.SO3(T.rotation().wxyz[-1]).inverse() @ R_g).log())) < np.deg2rad(2.0)  # ends in the goal pose
-    # orientation free in the middle: not the start-goal geodesic
-    R0 = jaxlie.SO3(start[:4])
-    geo = R0 @ jaxlie.SO3.exp(u[:, None] * (R0.inverse() @ R_g).log())
-    dev = np.asarray(jnp.linalg.norm((geo.inverse() @ T.rotation()).log(), axis=-1))
-    assert dev.max() > np.deg2rad(3.0)
-    # minimal joint motion: no step larger than the path needs
-    assert np.abs(np.diff(np.asarray(qs), axis=0)).max() < 0.5
+    assert np.linalg.norm(np.asarray(T.translation() - pos), axis=-1).max() < 2e-3  # on the plan, not the line's own
+    line = jax.vmap(lambda q: panda_fk(q, base).rotation().wxyz)(Q_S[None] + u[:, None] * (Q_G - Q_S)[None])
+    assert _angle(jaxlie.SO3(line), T.rotation()).max() < np.deg2rad(1.0)  # the line's orientation
+    assert _angle(jaxlie.SO3(T.rotation().wxyz[-1]), jaxlie.SO3(goal[:4])) < np.deg2rad(0.5)  # ends in the goal
+    # and that orientation is not the start-goal geodesic
+    R0, R1 = jaxlie.SO3(start[:4]), jaxlie.SO3(goal[:4])
+    geo = R0 @ jaxlie.SO3.exp(u[:, None] * (R0.inverse() @ R1).log())
+    assert _angle(geo, T.rotation()).max() > np.deg2rad(3.0)
+    assert np.abs(np.diff(np.asarray(qs), axis=0)).max() < 0.2  # no jumps
+
+
+def test_endpoint_configurations_take_the_goal_branch_nearest_the_plan():
+    base = arm_base_pose(jnp.array([0.0, 0.0, 0.06]), (0.0, -0.3), 0.0)
+    start, goal, _, u = _plan(base, Q_S, Q_G)
+    # the plan is the joint-space line's own TCP path: a goal on the line's branch runs on it exactly
+    line = jax.vmap(lambda q: panda_fk(q, base).translation())(Q_S[None] + u[:, None] * (Q_G - Q_S)[None])
+    q0, qg, err, dev = jax.jit(lambda: endpoint_configurations(line, u, start, goal, base, iters=100, damping=0.05))()
+    assert float(err) < 2e-3
+    assert float(dev) < 5e-3
+    for q, want in ((q0, start), (qg, goal)):
+        F = panda_fk(q, base)
+        assert float(jnp.linalg.norm(F.translation() - want[4:])) < IK_POS_TOL
+
+
+def test_place_base_takes_a_base_that_reaches_both_ends():
+    centre = jnp.array([0.0, 0.0, 0.06])
+    near = arm_base_pose(centre, (0.0, -0.3), 0.0)
+    start, goal, pos, u = _plan(near, Q_S, Q_G)
+    far = arm_base_pose(centre, (0.0, -2.0), 0.0)  # 2 m away: out of the Panda's reach
+    beyond = arm_base_pose(centre, (2.0, 0.0), 0.0)
+    b, q0, qg = jax.jit(lambda: place_base(pos, u, start, goal, jnp.stack([far, near, beyond]), iters=100,
+                                           damping=0.05))()
+    np.testing.assert_allclose(np.asarray(b), np.asarray(near), atol=1e-6)
+    assert float(jnp.linalg.norm(panda_fk(qg, b).translation() - goal[4:])) < IK_POS_TOL
+
+
+def test_joint_path_on_a_fixed_base_used_to_miss_where_the_chosen_base_does_not():
+    """The regression of 2026-12-21: a start 0.2 m from a fixed base, looking away from it at the
+    object, is out of the arm's reach; the base chosen beside the approach reaches it."""
+    from opgen_jax.atg.config import ATGConfig
+    from opgen_jax.atg.curves import arm_bases
+
+    centre = jnp.array([0.0, 0.0, 0.06])
+    p0 = jnp.array([0.0, -0.22, 0.25])  # on the demonstration's side, 0.1 m from the fixed base (0, -0.3)
+    look = centre - p0
+    z = look / jnp.linalg.norm(look)
+    x = jnp.cross(jnp.array([0.0, 0.0, 1.0]), z)
+    x = x / jnp.linalg.norm(x)
+    R = jaxlie.SO3.from_matrix(jnp.stack([x, jnp.cross(z, x), z], axis=1))
+    start = jnp.concatenate([R.wxyz, p0])
+    fixed = arm_bases(centre, p0, ATGConfig(arm_base="fixed"))
+    auto = arm_bases(centre, p0, ATGConfig())
+    assert fixed.shape == (1, 7) and auto.shape == (8, 7)
+    d = np.linalg.norm(np.asarray(auto[:, 4:6] - centre[:2]), axis=-1)
+    np.testing.assert_allclose(d, 0.4, atol=1e-6)
+    # each candidate faces the object: its +x points at the centre
+    fwd = np.asarray(jaxlie.SO3(auto[:, :4]).as_matrix()[:, :, 0])
+    to_c = np.asarray(centre[None, :2] - auto[:, 4:6])
+    np.testing.assert_allclose(fwd[:, :2], to_c / np.linalg.norm(to_c, axis=-1, keepdims=True), atol=1e-5)
+    misses = []
+    for bases in (fixed, auto):
+        b = bases[0] if bases.shape[0] == 1 else place_base(p0[None], jnp.zeros(1), start, start, bases, iters=100,
+                                                              damping=0.05)[0]
+        q = ik_pose(start, b, 100, 0.05)
+        misses.append(float(jnp.linalg.norm(panda_fk(q, b).translation() - p0)))
+    assert misses[0] > 0.02 and misses[1] < IK_POS_TOL

@@ -190,7 +190,8 @@ def test_stats_are_complete_and_in_range(runs, variant):
     # the arm's residuals wherever its joints ran: every variant under the default anchor rule
     assert ("arm_position_error_max_m" in st) == uses_arm(VARIANTS[variant], CFG)
     if uses_arm(VARIANTS[variant], CFG):
-        assert 0.0 <= st["arm_position_error_max_m"] < 0.1 and 0.0 <= st["arm_endpoint_fix_max_deg"] < 90.0
+        # the arm reaches its path (before 2026-12-21: one start missed by 5.6 cm on this box)
+        assert 0.0 <= st["arm_position_error_max_m"] < 0.01 and 0.0 <= st["arm_endpoint_fix_max_deg"] < 5.0
 
 
 def test_anchor_orientation_arm_keeps_the_focus_and_changes_only_the_roll(scene):
@@ -230,3 +231,35 @@ def test_anchor_orientation_is_checked():
 
     with pytest.raises(ConfigError, match="anchor_orientation"):
         validate_config(compose_config(["preset=smoke", "atg.anchor_orientation=arms"]))
+    with pytest.raises(ConfigError, match="arm_base"):
+        validate_config(compose_config(["preset=smoke", "atg.arm_base=moving"]))
+    with pytest.raises(ConfigError, match="arm_base_distance"):
+        validate_config(compose_config(["preset=smoke", "atg.arm_base_distance=0"]))
+    with pytest.raises(ConfigError, match="arm_base_azimuths_deg"):
+        validate_config(compose_config(["preset=smoke", "atg.arm_base_azimuths_deg=[]"]))
+    validate_config(compose_config(["preset=smoke", "atg.arm_base=fixed"]))  # the fixed base is valid
+
+
+def test_retired_arm_blend_reads_back_and_keeps_the_keys_of_runs_without_the_arm(tmp_path):
+    """`atg.arm_blend` (the arm's blend into the goal, retired 2026-12-21): a run folder that wrote
+    it still loads; a config whose trajectories never ran the arm keeps the cache key it had (the
+    key carried arm_blend=0.3 and no base options); one that ran the arm gets a new key."""
+    import yaml
+
+    from opgen_jax.compose import compose_config
+    from opgen_jax.rundir import RunDir, config_key, load_config
+
+    cfg = compose_config(["preset=smoke", "atg.anchor_orientation=geodesic"])
+    RunDir(tmp_path).write_config(cfg)
+    raw = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    raw["atg"]["arm_blend"] = 0.3
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(raw))
+    assert load_config(tmp_path).atg == cfg.atg
+    part = cfg.atg.cache_key_part()
+    assert part["arm_blend"] == 0.3 and not {"arm_base", "arm_base_distance", "arm_base_azimuths_deg"} & set(part)
+    arm = compose_config(["preset=smoke"]).atg.cache_key_part()
+    assert "arm_blend" not in arm and arm["arm_base"] == "auto"
+    mp = compose_config(["preset=smoke", "atg.anchor_orientation=geodesic", "atg.variant=mp_only"]).atg
+    assert "arm_blend" not in mp.cache_key_part()  # mp_only runs the arm whatever the anchors' rule
+    # where the arm does not run, its options do not touch the key
+    assert config_key(part) == config_key(dataclasses.replace(cfg.atg, arm_base="fixed").cache_key_part())
