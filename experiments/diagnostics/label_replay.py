@@ -150,7 +150,7 @@ def replay(overrides: list[str], labels: list[str], n_starts: int | None = None,
     return out
 
 
-ATG_KEYS = ("approach_m", "approach_cone_deg", "approach_rot_deg", "anchor_orientation")
+ATG_KEYS = ("approach_m", "approach_cone_deg", "approach_rot_deg", "anchor_orientation", "arm_base")
 AUGMENT_KEYS = ("gripper_radius", "close_radius", "densify_radius", "densify_step")
 COVERAGE_BANDS_M = ((0.0, 0.01), (0.01, 0.03), (0.03, 0.08), (0.08, 0.15))
 
@@ -207,8 +207,13 @@ def _lead(out: dict) -> tuple[str, str]:
     # rule's variants have no anchors.
     given = dict(o.partition("=")[::2] for o in c["overrides"])
     anchors = given.get("atg.anchor_orientation", a.get("anchor_orientation", "geodesic"))
-    if anchors != "geodesic" and given.get("atg.variant") not in ("mp_only", "mp_vrf"):
+    arm_variant = given.get("atg.variant") in ("mp_only", "mp_vrf")
+    if anchors != "geodesic" and not arm_variant:
         atg += f", anchors: {anchors}"
+    if (anchors == "arm" or arm_variant) and "arm_base" not in a:  # the arm's rule before 2026-12-21
+        atg += " (arm: fixed base, blend)"
+    if a.get("arm_base", "auto") != "auto":
+        atg += f", arm base {a['arm_base']}"
     for o in c["overrides"]:  # any other ATG option the replay overrode, as given
         k, _, v = o.partition("=")
         if k == "atg.num_trajectories":  # the count asked for (the planned count may be a few less)

@@ -119,13 +119,23 @@ def test_lead_names_the_anchors_orientation(lr):
     old = _out("drill", 80, 50, seed=0)
     assert "anchors" not in lr._lead(old)[1]
     rec = _out("drill", 80, 50, seed=0)
-    rec["config"]["atg"]["anchor_orientation"] = "arm"
+    rec["config"]["atg"].update(anchor_orientation="arm", arm_base="auto")
     assert lr._lead(rec)[1].endswith("anchors: arm")
     given = _out("drill", 80, 50, seed=0, extra=["atg.anchor_orientation=arm"])
+    given["config"]["atg"]["arm_base"] = "auto"
     assert lr._lead(given)[1] == "cone 30°, anchors: arm"
     mp = _out("drill", 80, 50, seed=0, extra=["atg.variant=mp_vrf"])
-    mp["config"]["atg"]["anchor_orientation"] = "arm"
+    mp["config"]["atg"].update(anchor_orientation="arm", arm_base="auto")
     assert "anchors" not in lr._lead(mp)[1]
+    # the arm's rule before 2026-12-21 (files without atg.arm_base) is a row of its own, as is a fixed base
+    before = _out("drill", 80, 50, seed=0)
+    before["config"]["atg"]["anchor_orientation"] = "arm"
+    assert lr._lead(before)[1] == "cone 30°, anchors: arm (arm: fixed base, blend)"
+    mp_before = _out("drill", 80, 50, seed=0, extra=["atg.variant=mp_only"])
+    assert lr._lead(mp_before)[1] == "cone 30° (arm: fixed base, blend), variant=mp_only"
+    fixed = _out("drill", 80, 50, seed=0, extra=["atg.arm_base=fixed"])
+    fixed["config"]["atg"].update(anchor_orientation="arm", arm_base="fixed")
+    assert lr._lead(fixed)[1] == "cone 30°, anchors: arm, arm base fixed"
 
 
 ROLL = Path(__file__).resolve().parents[2] / "experiments" / "diagnostics" / "roll_agreement.py"
