@@ -1,0 +1,110 @@
+"""Builds summary.md (this folder's tables) from the replay files of this folder and of the two
+folders it is compared with; run it in this folder: `python summary.py`.
+
+Three rules for the arm's part (rows): "geodesic" (no arm: the anchors on the start-goal geodesic,
+`../2026-12-20_cpu_label_replay*/`), "arm, before" (the arm's rule to 2026-12-21: a fixed base,
+orientation free, blend into the goal; `../2026-12-21_cpu_label_replay_anchor_arm/`) and "arm"
+(the joint-space line, this folder)."""
+import json
+import math
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+R = HERE.parent
+BEFORE = R / "2026-12-21_cpu_label_replay_anchor_arm"
+TASKS = ("mug", "drill", "fryer")
+
+
+def wilson(k, n, z=1.96):
+    p = k / n
+    c = (p + z * z / (2 * n)) / (1 + z * z / n)
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return 100 * (c - h), 100 * (c + h)
+
+
+def res(path, label="default"):
+    if not path.exists():
+        return None
+    return json.loads(path.read_text())["labels"][label]
+
+
+def op_file(rule, task, seed):
+    if rule == "geodesic":
+        if seed == 0:
+            return res(R / "2026-12-20_cpu_label_replay" / f"{task}_cone30.json", "augment.close_radius=0.007")
+        return res(R / "2026-12-20_cpu_label_replay_seeds" / f"{task}_seed{seed}.json")
+    return res((BEFORE if rule == "arm, before" else HERE) / f"{task}_seed{seed}_op.json")
+
+
+def variant_file(rule, task, variant):
+    if rule == "geodesic":
+        return res(R / "2026-12-20_cpu_label_replay_variants" / f"{task}_{variant}.json")
+    if rule == "arm, before" and variant == "mp_only":
+        return res(R / "2026-12-20_cpu_label_replay_variants" / f"{task}_{variant}.json")  # the arm's rule then
+    return res((BEFORE if rule == "arm, before" else HERE) / f"{task}_seed0_{variant}.json")
+
+
+def cell(r):
+    n, o = r["results"]["narrow"], r["results"]["omni"]
+    return n["successes"], o["successes"], o.get("collisions")
+
+
+lines = ["# Summary (built by summary.py from the replay files)", "",
+         "## 1 cm success of the memoriser, Narrow / Omni (of 100 each), Omni collisions in brackets", ""]
+lines += ["| variant | rule | seed | " + " | ".join(TASKS) + " | mean N / O [Wilson 95 % of the pooled rate] |",
+          "| :--- | :--- | :--- | " + " | ".join("---:" for _ in TASKS) + " | :--- |"]
+rows = []
+for seeds in ((0,), (0, 1, 2)):
+    for rule in ("geodesic", "arm, before", "arm"):
+        rs = {(t, s): op_file(rule, t, s) for t in TASKS for s in seeds}
+        if any(v is None for v in rs.values()):
+            continue
+        per_task = []
+        for t in TASKS:
+            c = [cell(rs[(t, s)]) for s in seeds]
+            per_task.append(f"{sum(x[0] for x in c) / len(c):.0f} / {sum(x[1] for x in c) / len(c):.0f} "
+                            f"({sum(x[2] or 0 for x in c) / len(c):.0f})")
+        kn = sum(cell(r)[0] for r in rs.values())
+        ko = sum(cell(r)[1] for r in rs.values())
+        n = 100 * len(rs)
+        ln, hn = wilson(kn, n)
+        lo, ho = wilson(ko, n)
+        rows.append(f"| `op` | {rule} | {'–'.join(map(str, (seeds[0], seeds[-1]))) if len(seeds) > 1 else seeds[0]} | "
+                    + " | ".join(per_task) + f" | {100 * kn / n:.1f} [{ln:.0f}, {hn:.0f}] / {100 * ko / n:.1f} [{lo:.0f}, {ho:.0f}] |")
+for variant in ("no_vrf", "mp_only"):
+    for rule in ("geodesic", "arm, before", "arm"):
+        if variant == "mp_only" and rule == "geodesic":
+            continue  # mp_only has no anchors: only the arm's rule
+        rs = {t: variant_file(rule, t, variant) for t in TASKS}
+        if any(v is None for v in rs.values()):
+            continue
+        per_task = [f"{cell(rs[t])[0]} / {cell(rs[t])[1]} ({cell(rs[t])[2] or 0})" for t in TASKS]
+        kn, ko = sum(cell(r)[0] for r in rs.values()), sum(cell(r)[1] for r in rs.values())
+        ln, hn = wilson(kn, 300)
+        lo, ho = wilson(ko, 300)
+        rows.append(f"| `{variant}` | {rule} | 0 | " + " | ".join(per_task)
+                    + f" | {kn / 3:.1f} [{ln:.0f}, {hn:.0f}] / {ko / 3:.1f} [{lo:.0f}, {ho:.0f}] |")
+lines += rows
+
+lines += ["", "## Where the trajectories turn (roll_agreement.py, seed 0, `op`), median (p90)", "",
+          "| task | rule | to the goal's orientation, 3–8 cm (°) | 8–15 cm (°) | step rotation, 3–8 cm (°) | "
+          "nearest other trajectory's orientation, 3–8 cm (°) |", "| :--- | :--- | ---: | ---: | ---: | ---: |"]
+for t in ("drill", "mug"):
+    for rule, f in (("geodesic", BEFORE / f"roll_{t}_seed0_geodesic.json"), ("arm, before", BEFORE / f"roll_{t}_seed0_arm.json"),
+                    ("arm", HERE / f"roll_{t}_seed0_arm.json")):
+        b = json.loads(f.read_text())["bands"]
+        m = lambda band, k: f"{b[band][k]['median']:.1f} ({b[band][k]['p90']:.1f})"
+        lines.append(f"| {t} | {rule} | {m('3-8 cm', 'to_goal_deg')} | {m('8-15 cm', 'to_goal_deg')} | "
+                     f"{m('3-8 cm', 'step_rotation_deg')} | {m('3-8 cm', 'orientation_deg')} |")
+
+lines += ["", "## How near a label the memoriser's rollouts stay (label_replay.py `coverage`, seed 0, `op`), median (p90)", "",
+          "| task | rule | nearest label, 3–8 cm: position (cm), angle (°) | 8–15 cm | 1–3 cm |", "| :--- | :--- | :--- | :--- | :--- |"]
+for t in ("drill", "mug"):
+    for rule, f in (("geodesic", BEFORE / f"coverage_{t}_seed0_geodesic.json"), ("arm, before", BEFORE / f"coverage_{t}_seed0_arm.json"),
+                    ("arm", HERE / f"{t}_seed0_op.json")):
+        c = json.loads(f.read_text())["labels"]["default"]["coverage"]
+        m = lambda band: (f"{c[band]['position_cm']['median']:.2f} ({c[band]['position_cm']['p90']:.2f}), "
+                          f"{c[band]['angle_deg']['median']:.1f} ({c[band]['angle_deg']['p90']:.1f})")
+        lines.append(f"| {t} | {rule} | {m('3-8 cm')} | {m('8-15 cm')} | {m('1-3 cm')} |")
+(HERE / "summary.md").write_text("\n".join(lines) + "\n")
+print("\n".join(lines))
