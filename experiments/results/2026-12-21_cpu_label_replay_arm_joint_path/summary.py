@@ -39,7 +39,7 @@ def op_file(rule, task, seed):
 def variant_file(rule, task, variant):
     if rule == "geodesic":
         return res(R / "2026-12-20_cpu_label_replay_variants" / f"{task}_{variant}.json")
-    if rule == "arm, before" and variant == "mp_only":
+    if rule == "arm, before" and variant in ("mp_only", "mp_vrf"):
         return res(R / "2026-12-20_cpu_label_replay_variants" / f"{task}_{variant}.json")  # the arm's rule then
     return res((BEFORE if rule == "arm, before" else HERE) / f"{task}_seed0_{variant}.json")
 
@@ -71,10 +71,10 @@ for seeds in ((0,), (0, 1, 2)):
         lo, ho = wilson(ko, n)
         rows.append(f"| `op` | {rule} | {'–'.join(map(str, (seeds[0], seeds[-1]))) if len(seeds) > 1 else seeds[0]} | "
                     + " | ".join(per_task) + f" | {100 * kn / n:.1f} [{ln:.0f}, {hn:.0f}] / {100 * ko / n:.1f} [{lo:.0f}, {ho:.0f}] |")
-for variant in ("no_vrf", "mp_only"):
+for variant in ("no_vrf", "linear", "mp_only", "mp_vrf"):
     for rule in ("geodesic", "arm, before", "arm"):
-        if variant == "mp_only" and rule == "geodesic":
-            continue  # mp_only has no anchors: only the arm's rule
+        if variant in ("mp_only", "mp_vrf") and rule == "geodesic":
+            continue  # no anchors: only the arm's rule
         rs = {t: variant_file(rule, t, variant) for t in TASKS}
         if any(v is None for v in rs.values()):
             continue
