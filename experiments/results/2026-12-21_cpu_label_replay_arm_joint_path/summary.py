@@ -44,6 +44,11 @@ def variant_file(rule, task, variant):
     return res((BEFORE if rule == "arm, before" else HERE) / f"{task}_seed0_{variant}.json")
 
 
+def mp(d, digits=1):
+    """'median (p90)' of a distribution record."""
+    return f"{d['median']:.{digits}f} ({d['p90']:.{digits}f})"
+
+
 def cell(r):
     n, o = r["results"]["narrow"], r["results"]["omni"]
     return n["successes"], o["successes"], o.get("collisions")
@@ -93,9 +98,8 @@ for t in ("drill", "mug"):
     for rule, f in (("geodesic", BEFORE / f"roll_{t}_seed0_geodesic.json"), ("arm, before", BEFORE / f"roll_{t}_seed0_arm.json"),
                     ("arm", HERE / f"roll_{t}_seed0_arm.json")):
         b = json.loads(f.read_text())["bands"]
-        m = lambda band, k: f"{b[band][k]['median']:.1f} ({b[band][k]['p90']:.1f})"
-        lines.append(f"| {t} | {rule} | {m('3-8 cm', 'to_goal_deg')} | {m('8-15 cm', 'to_goal_deg')} | "
-                     f"{m('3-8 cm', 'step_rotation_deg')} | {m('3-8 cm', 'orientation_deg')} |")
+        lines.append(f"| {t} | {rule} | {mp(b['3-8 cm']['to_goal_deg'])} | {mp(b['8-15 cm']['to_goal_deg'])} | "
+                     f"{mp(b['3-8 cm']['step_rotation_deg'])} | {mp(b['3-8 cm']['orientation_deg'])} |")
 
 lines += ["", "## How near a label the memoriser's rollouts stay (label_replay.py `coverage`, seed 0, `op`), median (p90)", "",
           "| task | rule | nearest label, 3–8 cm: position (cm), angle (°) | 8–15 cm | 1–3 cm |", "| :--- | :--- | :--- | :--- | :--- |"]
@@ -103,8 +107,7 @@ for t in ("drill", "mug"):
     for rule, f in (("geodesic", BEFORE / f"coverage_{t}_seed0_geodesic.json"), ("arm, before", BEFORE / f"coverage_{t}_seed0_arm.json"),
                     ("arm", HERE / f"{t}_seed0_op.json")):
         c = json.loads(f.read_text())["labels"]["default"]["coverage"]
-        m = lambda band: (f"{c[band]['position_cm']['median']:.2f} ({c[band]['position_cm']['p90']:.2f}), "
-                          f"{c[band]['angle_deg']['median']:.1f} ({c[band]['angle_deg']['p90']:.1f})")
-        lines.append(f"| {t} | {rule} | {m('3-8 cm')} | {m('8-15 cm')} | {m('1-3 cm')} |")
+        near = [f"{mp(c[band]['position_cm'], 2)}, {mp(c[band]['angle_deg'])}" for band in ("3-8 cm", "8-15 cm", "1-3 cm")]
+        lines.append(f"| {t} | {rule} | " + " | ".join(near) + " |")
 (HERE / "summary.md").write_text("\n".join(lines) + "\n")
 print("\n".join(lines))
