@@ -214,8 +214,7 @@ def endpoint_configurations(positions, u, start, goal, T_world_base, *, iters: i
     S, G = jaxlie.SE3(start), jaxlie.SE3(goal)
     q0 = ik_pose(start, T_world_base, iters, damping)
     seeds = jnp.concatenate([q0[None], _seeds(G.translation(), T_world_base)])
-    qgs = jax.vmap(lambda q: jax.lax.fori_loop(
-        0, iters, lambda _, qq: ik_step(qq, G.translation(), G.rotation(), 1.0, T_world_base, damping), q))(seeds)
+    qgs = jax.vmap(lambda q: ik_pose(goal, T_world_base, iters, damping, q_init=q))(seeds)
     eg = jax.vmap(lambda q: _pose_error(q, G, T_world_base))(qgs)
     dev = jax.vmap(lambda q: _linear_path_deviation(q0, q, positions, u, T_world_base))(qgs)
     j = jnp.argmin(jnp.where(eg < REACHED, dev, 10.0 + eg))

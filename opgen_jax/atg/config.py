@@ -137,20 +137,23 @@ class ATGConfig:
         that of the config itself). The approach options are left out while they are 0, the
         centre while it is the estimate and the anchors' orientation while it is the geodesic (the
         only one before the option), so a run folder made before they existed keeps its key:
-        its trajectories are what those values make. Where the arm does not run (`uses_arm`), its
+        its trajectories are what those values make. Where the arm does not run (`atg.curves.uses_arm`), its
         base options are left out and the retired `arm_blend` stands at the value it had, for the
         same reason: those runs' trajectories did not change with the arm's joint path
         (2026-12-21)."""
         off = {f for f in ("approach_cone_deg", "approach_rot_deg") if getattr(self, f) == 0}
         off |= {"centre"} if self.centre == "estimate" else set()
         off |= {"anchor_orientation"} if self.anchor_orientation == "geodesic" else set()
-        arm = self.anchor_orientation == "arm" or _variant_orientation(self.variant) == "arm"
+        arm = _runs_arm(self)
         off |= set() if arm else {"arm_base", "arm_base_distance", "arm_base_azimuths_deg"}
         part = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in off}
         return part if arm else {**part, "arm_blend": 0.3}
 
 
-def _variant_orientation(name: str) -> str | None:
+def _runs_arm(cfg: ATGConfig) -> bool:
+    """`atg.curves.uses_arm` for the config's own variant (an unknown one, which the stage refuses,
+    counts as running it)."""
+    from opgen_jax.atg.curves import uses_arm
     from opgen_jax.atg.variants import VARIANTS
 
-    return VARIANTS[name].orientation if name in VARIANTS else None
+    return cfg.variant not in VARIANTS or uses_arm(VARIANTS[cfg.variant], cfg)

@@ -18,6 +18,7 @@ from opgen_jax.atg.arm import (
     panda_jacobian,
     place_base,
 )
+from opgen_jax.geometry.se3 import look_at
 
 # Body offsets and quaternions of MuJoCo Menagerie's franka_emika_panda/panda.xml (Apache-2.0), the
 # hand's TCP 0.1034 m along its z: an independent parameterisation of the same chain (body frames,
@@ -140,12 +141,8 @@ def test_joint_path_on_a_fixed_base_used_to_miss_where_the_chosen_base_does_not(
 
     centre = jnp.array([0.0, 0.0, 0.06])
     p0 = jnp.array([0.0, -0.22, 0.25])  # on the demonstration's side, 0.1 m from the fixed base (0, -0.3)
-    look = centre - p0
-    z = look / jnp.linalg.norm(look)
-    x = jnp.cross(jnp.array([0.0, 0.0, 1.0]), z)
-    x = x / jnp.linalg.norm(x)
-    R = jaxlie.SO3.from_matrix(jnp.stack([x, jnp.cross(z, x), z], axis=1))
-    start = jnp.concatenate([R.wxyz, p0])
+    # the TCP's z at the object, its x along (world up) x z
+    start = look_at(p0, centre, up=jnp.array([0.0, 0.0, -1.0])).wxyz_xyz
     fixed = arm_bases(centre, p0, ATGConfig(arm_base="fixed"))
     auto = arm_bases(centre, p0, ATGConfig())
     assert fixed.shape == (1, 7) and auto.shape == (8, 7)

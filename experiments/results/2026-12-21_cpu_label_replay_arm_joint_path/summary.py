@@ -6,8 +6,9 @@ Three rules for the arm's part (rows): "geodesic" (no arm: the anchors on the st
 orientation free, blend into the goal; `../2026-12-21_cpu_label_replay_anchor_arm/`) and "arm"
 (the joint-space line, this folder)."""
 import json
-import math
 from pathlib import Path
+
+from opgen_jax.evaluate.metrics import wilson_interval
 
 HERE = Path(__file__).resolve().parent
 R = HERE.parent
@@ -15,11 +16,10 @@ BEFORE = R / "2026-12-21_cpu_label_replay_anchor_arm"
 TASKS = ("mug", "drill", "fryer")
 
 
-def wilson(k, n, z=1.96):
-    p = k / n
-    c = (p + z * z / (2 * n)) / (1 + z * z / n)
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return 100 * (c - h), 100 * (c + h)
+def wilson(k, n):
+    """The 95 % Wilson interval in percent."""
+    lo, hi = wilson_interval(k, n)
+    return 100 * lo, 100 * hi
 
 
 def res(path, label="default"):
