@@ -109,5 +109,65 @@ for t in ("drill", "mug"):
         c = json.loads(f.read_text())["labels"]["default"]["coverage"]
         near = [f"{mp(c[band]['position_cm'], 2)}, {mp(c[band]['angle_deg'])}" for band in ("3-8 cm", "8-15 cm", "1-3 cm")]
         lines.append(f"| {t} | {rule} | " + " | ".join(near) + " |")
+# Six tasks (bin, coffee_pot and plane replayed with the new arm on 2026-12-21, session 23)
+SIX = ("mug", "drill", "fryer", "bin", "coffee_pot", "plane")
+
+
+def geodesic_seed0(task):
+    """The geodesic's seed-0 replay under the close label of every other row (0.7 cm)."""
+    d = json.loads((R / "2026-12-20_cpu_label_replay" / f"{task}_cone30.json").read_text())["labels"]
+    return next(v for v in d.values() if v["augment"]["close_radius"] == 0.007)
+
+
+def six_row(name, rule, seeds, rs):
+    per_task = []
+    for t in SIX:
+        c = [cell(rs[(t, s)]) for s in seeds]
+        per_task.append(f"{sum(x[0] for x in c) / len(c):.0f} / {sum(x[1] for x in c) / len(c):.0f} "
+                        f"({sum(x[2] or 0 for x in c) / len(c):.0f})")
+    kn, ko = sum(cell(r)[0] for r in rs.values()), sum(cell(r)[1] for r in rs.values())
+    n = 100 * len(rs)
+    (ln, hn), (lo, ho) = wilson(kn, n), wilson(ko, n)
+    both = wilson(kn + ko, 2 * n)
+    seed = "–".join(map(str, (seeds[0], seeds[-1]))) if len(seeds) > 1 else str(seeds[0])
+    return (f"| {name} | {rule} | {seed} | " + " | ".join(per_task)
+            + f" | {100 * kn / n:.1f} [{ln:.0f}, {hn:.0f}] / {100 * ko / n:.1f} [{lo:.0f}, {ho:.0f}]"
+            + f" | {50 * (kn + ko) / n:.1f} [{both[0]:.0f}, {both[1]:.0f}] |")
+
+
+lines += ["", "## Six tasks: 1 cm success, Narrow / Omni (of 100 each), Omni collisions in brackets", "",
+          "The paper's Table II (simulation, six tasks, a trained policy, not a memoriser): OP 83.33, "
+          "w/o VRF 80.83, MP only 75, MP + VRF 6.67, Linear 95 (% success).", "",
+          "| variant | rule | seed | " + " | ".join(SIX) + " | mean N / O [Wilson 95 %] | N and O pooled |",
+          "| :--- | :--- | :--- | " + " | ".join("---:" for _ in SIX) + " | :--- | :--- |"]
+six = {(t, 0): geodesic_seed0(t) for t in SIX}
+lines.append(six_row("`op`", "geodesic", (0,), six))
+
+
+def geodesic(task, seed):
+    """The geodesic's replays: seed 0 and the first three tasks' seeds 1-2 from the 2026-12-20
+    folders; bin, coffee_pot and plane's seeds 1-2 from this folder (`*_op_geodesic.json`)."""
+    if seed == 0:
+        return geodesic_seed0(task)
+    if task in TASKS:
+        return res(R / "2026-12-20_cpu_label_replay_seeds" / f"{task}_seed{seed}.json")
+    return res(HERE / f"{task}_seed{seed}_op_geodesic.json")
+
+
+geo3 = {(t, s): geodesic(t, s) for t in SIX for s in (0, 1, 2)}
+if all(v is not None for v in geo3.values()):
+    lines.append(six_row("`op`", "geodesic", (0, 1, 2), geo3))
+before = {(t, 0): res(BEFORE / f"{t}_seed0_op.json") for t in SIX}
+if all(v is not None for v in before.values()):
+    lines.append(six_row("`op`", "arm, before", (0,), before))
+for seeds in ((0,), (0, 1, 2)):
+    rs = {(t, s): res(HERE / f"{t}_seed{s}_op.json") for t in SIX for s in seeds}
+    if all(v is not None for v in rs.values()):
+        lines.append(six_row("`op`", "arm", seeds, rs))
+for variant in ("no_vrf", "mp_only", "mp_vrf", "linear"):
+    rs = {(t, 0): res(HERE / f"{t}_seed0_{variant}.json") for t in SIX}
+    if all(v is not None for v in rs.values()):
+        lines.append(six_row(f"`{variant}`", "arm", (0,), rs))
+
 (HERE / "summary.md").write_text("\n".join(lines) + "\n")
 print("\n".join(lines))
