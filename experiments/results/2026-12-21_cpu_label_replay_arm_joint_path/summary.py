@@ -100,6 +100,10 @@ for t in ("drill", "mug"):
         b = json.loads(f.read_text())["bands"]
         lines.append(f"| {t} | {rule} | {mp(b['3-8 cm']['to_goal_deg'])} | {mp(b['8-15 cm']['to_goal_deg'])} | "
                      f"{mp(b['3-8 cm']['step_rotation_deg'])} | {mp(b['3-8 cm']['orientation_deg'])} |")
+for rule in ("geodesic", "arm"):  # bin (session 23): both rules replayed in this folder
+    b = json.loads((HERE / f"roll_bin_seed0_{rule}.json").read_text())["bands"]
+    lines.append(f"| bin | {rule} | {mp(b['3-8 cm']['to_goal_deg'])} | {mp(b['8-15 cm']['to_goal_deg'])} | "
+                 f"{mp(b['3-8 cm']['step_rotation_deg'])} | {mp(b['3-8 cm']['orientation_deg'])} |")
 
 lines += ["", "## How near a label the memoriser's rollouts stay (label_replay.py `coverage`, seed 0, `op`), median (p90)", "",
           "| task | rule | nearest label, 3–8 cm: position (cm), angle (°) | 8–15 cm | 1–3 cm |", "| :--- | :--- | :--- | :--- | :--- |"]
