@@ -172,6 +172,11 @@ for variant in ("no_vrf", "mp_only", "mp_vrf", "linear"):
     rs = {(t, 0): res(HERE / f"{t}_seed0_{variant}.json") for t in SIX}
     if all(v is not None for v in rs.values()):
         lines.append(six_row(f"`{variant}`", "arm", (0,), rs))
+for variant in ("no_vrf", "linear"):  # the anchors on the geodesic: 2026-12-20 for three tasks, here for the others
+    rs = {(t, 0): res(R / "2026-12-20_cpu_label_replay_variants" / f"{t}_{variant}.json") if t in TASKS
+          else res(HERE / f"{t}_seed0_{variant}_geodesic.json") for t in SIX}
+    if all(v is not None for v in rs.values()):
+        lines.append(six_row(f"`{variant}`", "geodesic", (0,), rs))
 
 (HERE / "summary.md").write_text("\n".join(lines) + "\n")
 print("\n".join(lines))
