@@ -7,14 +7,17 @@
 # registry needed), pruned, and packed as one xz tar: warp.so alone packs to ~81 MB with xz.
 # Pruned: warp-clang.so (warp's LLVM, used only to compile CPU kernels: the project's warp code runs
 # on cuda:0 whenever warp sees a GPU, collision/_warp_sdf.py default_device), warp's examples and
-# tests, MuJoCo's docs. The result is two parts of at most PART (default 48M) in .dev/s1, .dev/s2,
-# the last one holding install.sh. A part and the working tree (~7.5 MiB) must fit one 64 MiB carry.
+# tests, MuJoCo's docs. The result is N equal parts in .dev/s1 .. .dev/sN, the last one holding
+# install.sh. A part and the working tree must fit one 64 MiB carry, so N is the fewest parts for
+# which a part stays under 60 MiB less the tracked tree (git ls-files: 14.7 MiB on 2026-12-21, when
+# mujoco 4.2's site packed to 96 MiB and went as three parts); PARTS=N overrides it.
 #
 # Usage, from the project root, after the wheel parts exist:
 #   bash experiments/gpu/pack-site.sh
 # then, on the GPU machine, one call per part:
 #   carry [".dev/s1"]: mkdir -p /tmp/wp && cp .dev/s1/* /tmp/wp/
-#   carry [".dev/s2"]: cp .dev/s2/* /tmp/wp/ && bash /tmp/wp/install.sh && export PYTHONPATH=/tmp/site:$PWD && ...
+#   carry [".dev/sk"]: cp .dev/sk/* /tmp/wp/                      (each middle part, in order)
+#   carry [".dev/sN"]: cp .dev/sN/* /tmp/wp/ && bash /tmp/wp/install.sh && export PYTHONPATH=/tmp/site:$PWD && ...
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
 ls .dev/w*/part.* > /dev/null
@@ -29,7 +32,12 @@ rm -rf "$tmp/site/warp/bin/warp-clang.so" "$tmp/site/warp/examples" "$tmp/site/w
   "$tmp/site/mujoco/doc" "$tmp/site/bin"
 du -sh "$tmp/site"
 tar cf - -C "$tmp" site | xz -6 -T"${THREADS:-2}" > "$tmp/site.tar.xz"
-(cd "$tmp" && sha256sum site.tar.xz | cut -d' ' -f1 > site.sha256 && split -b "${PART:-48M}" site.tar.xz part.)
+tree=$(git ls-files -z | xargs -0 stat -c %s | awk '{s += $1} END {print s}')
+room=$(( 60 * 1048576 - tree ))
+size=$(stat -c %s "$tmp/site.tar.xz")
+parts=${PARTS:-$(( (size + room - 1) / room ))}
+echo "site.tar.xz $(( size / 1048576 )) MiB, working tree $(( tree / 1048576 )) MiB: $parts parts"
+(cd "$tmp" && sha256sum site.tar.xz | cut -d' ' -f1 > site.sha256 && split -n "$parts" -d site.tar.xz part.)
 cat > "$tmp/install.sh" <<'EOF'
 #!/usr/bin/env bash
 # On the GPU machine, after every part has been copied to /tmp/wp: reassemble, verify, unpack.
