@@ -86,15 +86,30 @@ case "$1" in
     # BENCH_DIR (default $OUT/bench): `all` sets it to $R/bench, which outlives the call, and `collect` packs it
     B="${BENCH_DIR:-$OUT/bench}"
     mkdir -p "$B"; nvidia-smi -L > "$B/card.txt" 2>&1 || true; date -u > "$B/date.txt"
-    # CONVS="lax matmul": the convolutions' two forms (policy.conv_impl), one process each
+    # CONVS="lax matmul": the convolutions' two forms (policy.conv_impl), one process each. The matmul
+    # form's processes run under MATMUL_XLA_FLAGS (default: XLA's Triton GEMM fusion off): with it on,
+    # the bf16 grouped step aborted while compiling on an H200 on 2026-12-21 (triton_tiling_propagation
+    # "Check failed: subdim_size_accumulator == dim_size (64 vs. 15)",
+    # experiments/results/2026-12-21_h200_bench_matmul_abort/); MATMUL_XLA_FLAGS= (empty) tries it as is.
+    # Each row and variant is kept in its --out file as soon as it is measured, so a timeout loses
+    # only the one being measured; a variant takes about 40-60 s (compile included) on an H100/H200.
+    MX="${MATMUL_XLA_FLAGS---xla_gpu_enable_triton_gemm=false}"
     for cv in ${CONVS:-lax}; do for dt in ${DTYPES:-float32 bfloat16}; do
-      f="group_$dt"; [ "$cv" = lax ] || f="group_${dt}_$cv"
-      timeout ${T1:-150} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --group --group-sizes ${SIZES:-1 2 4} --dtypes "$dt" ${BENCH_ARGS:-} \
-        --conv-impl "$cv" --repeats 2 --out "$B/$f.json" 2>&1 | grep -v -E "Warn|absl|Delay kernel" | tee "$B/$f.log" | tail -6
+      f="group_$dt"; xf="${XLA_FLAGS:-}"; [ "$cv" = lax ] || { f="group_${dt}_$cv"; xf="$MX"; }
+      echo "XLA_FLAGS=$xf" > "$B/$f.flags"
+      XLA_FLAGS="$xf" timeout ${T1:-150} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --group --group-sizes ${SIZES:-1 2 4} --dtypes "$dt" ${BENCH_ARGS:-} \
+        --conv-impl "$cv" --repeats 2 --out "$B/$f.json" 2>&1 | grep -v -E "Warn|absl|Delay kernel|^    @" | tee "$B/$f.log" | tail -6
     done; done
-    if [ -n "${VARIANTS:-}" ]; then
-      timeout ${T2:-180} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --variants $VARIANTS --repeats 2 ${BENCH_ARGS:-} \
-        --out "$B/variants.json" 2>&1 | grep -v -E "Warn|Delay kernel" | tee "$B/variants.log" | tail -12
+    V="${VARIANTS:-}"; VM=""
+    case " $V " in *" matmul "*) V=$(echo " $V " | sed 's/ matmul / /'); VM=matmul ;; esac
+    if [ -n "${V// /}" ]; then
+      timeout ${T2:-180} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --variants $V --repeats 2 ${BENCH_ARGS:-} \
+        --out "$B/variants.json" 2>&1 | grep -v -E "Warn|Delay kernel|^    @" | tee "$B/variants.log" | tail -12
+    fi
+    if [ -n "$VM" ]; then  # the matmul variant in a process of its own, under MATMUL_XLA_FLAGS
+      echo "XLA_FLAGS=$MX" > "$B/variants_matmul.flags"
+      XLA_FLAGS="$MX" timeout ${T3:-90} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --variants matmul --repeats 2 ${BENCH_ARGS:-} \
+        --out "$B/variants_matmul.json" 2>&1 | grep -v -E "Warn|Delay kernel|^    @" | tee "$B/variants_matmul.log" | tail -6
     fi ;;
   collect)
     (cd /tmp/runs && find "$(basename "$S")" -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' \

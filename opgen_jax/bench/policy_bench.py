@@ -19,6 +19,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from opgen_jax.io import atomic_path
 from opgen_jax.policy import Policy, PolicyConfig
 from opgen_jax.policy.group import GroupTrainer, stack_data
 from opgen_jax.policy.trainer import Trainer, make_optimizer
@@ -171,7 +172,7 @@ VARIANTS = ("base", "flat_opt", "spc500", "matmul", "mu_bf16", "no_ema")
 
 def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: int = 64, steps: int = 100,
                         cfg: PolicyConfig | None = None, repeats: int = 3, num_points: int = 2048,
-                        device=None) -> dict:
+                        device=None, on_row=None) -> dict:
     """Times the lone training step under candidate fusions (the step is launch- and latency-bound):
 
     - "base": the trainer as it is (`steps` steps fused into one lax.scan on accelerators);
@@ -185,6 +186,10 @@ def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: 
       ~28 bytes per parameter less (probes how much the optimiser's traffic costs);
     - "no_ema": `policy.use_ema=false`, the EMA's read-modify-write of every parameter gone (an
       upper bound on what updating it less often could save; not the paper's training).
+
+    `on_row(name, out)` is called as each variant is measured, with the result so far (a call cut
+    short by a time limit keeps the variants it measured: on an H200 on 2026-12-21 three variants
+    did not finish within 170 s and, printed only at the end, were all lost).
 
     Returns:
       {"device", "dtype", "batch_size", "variants": {name: steps_per_s}}.
@@ -213,6 +218,8 @@ def bench_step_variants(variants=VARIANTS, dtype: str = "bfloat16", batch_size: 
         t, state, _ = _time_runs(tr.run, state, data, n, repeats)
         out["variants"][v] = n / t
         del state, data, tr
+        if on_row is not None:
+            on_row(v, out)
     return out
 
 
@@ -241,7 +248,7 @@ def rows_from_files(paths) -> list[dict]:
             rows += [dict(r, source=str(p)) for r in found]
         except ValueError:
             for line in text.splitlines():
-                if line.startswith("{"):
+                if line.startswith("{") and '"M"' in line:  # a grouped row, not a variant's line
                     rows.append(dict(json.loads(line), source=str(p)))
     return rows
 
@@ -276,6 +283,37 @@ def group_markdown(rows: list[dict]) -> str:
                           body, align="llrrrrl")
 
 
+def progress(out_path):
+    """The callbacks that show a long benchmark's rows as they come and keep them: each row is
+    printed as one JSON line (flushed: `rows_from_files` reads such logs), and `out_path`, if given,
+    is rewritten atomically with everything measured so far (marked `"partial": true` until the
+    benchmark's own complete result replaces it), so a run killed by a time limit loses only the
+    row it was measuring. Returns (on_group_row(row), on_variant(name, out))."""
+    rows = []
+
+    def save(res):
+        if out_path:
+            with atomic_path(out_path) as tmp:
+                tmp.write_text(json.dumps({**res, "partial": True}, indent=2) + "\n")
+
+    def on_group_row(row):
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+        save({"rows": rows})
+
+    def on_variant(name, out):
+        print(json.dumps({"variant": name, "steps_per_s": out["variants"][name]}), flush=True)
+        save(out)
+
+    return on_group_row, on_variant
+
+
+def _write(out_path, res):
+    if out_path:
+        with atomic_path(out_path) as tmp:
+            tmp.write_text(json.dumps(res, indent=2) + "\n")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--small", action="store_true", help="tiny network (CPU smoke run)")
@@ -299,29 +337,28 @@ def main():
         return
     kw = dict(SMALL) if args.small else {}
     kw["conv_impl"] = args.conv_impl
+    on_group_row, on_variant = progress(args.out)
     if args.variants is not None:
         res = bench_step_variants(tuple(args.variants) or VARIANTS, args.dtypes[0], args.batch_sizes[0], args.steps,
-                                  cfg=PolicyConfig(**kw), repeats=args.repeats, num_points=256 if args.small else 2048)
+                                  cfg=PolicyConfig(**kw), repeats=args.repeats, num_points=256 if args.small else 2048,
+                                  on_row=on_variant)
         print(json.dumps(res, indent=2))
-        if args.out:
-            Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
+        _write(args.out, res)
         return
     if args.group:
         res = bench_group(tuple(args.group_sizes), tuple(args.dtypes), batch_size=args.batch_sizes[0],
                           steps=args.steps, cfg=PolicyConfig(**kw), repeats=args.repeats,
                           num_points=256 if args.small else 2048, formulations=tuple(args.formulations),
-                          on_row=lambda r: print(json.dumps(r), flush=True))
+                          on_row=on_group_row)
         print(group_table(res))
-        if args.out:
-            Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
+        _write(args.out, res)
         return
     if args.bf16:
         kw["compute_dtype"] = "bfloat16"
     res = bench_policy(tuple(args.batch_sizes), args.steps, cfg=PolicyConfig(**kw), repeats=args.repeats)
     res.pop("config")
     print(json.dumps(res, indent=2))
-    if args.out:
-        Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
+    _write(args.out, res)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,8 @@ def test_peaks_after_a_larger_one_are_bounds(tmp_path):
                                                    _row("bfloat16", 1, 175.0, 31 * GiB), _row("bfloat16", 8, 268.0, 31 * GiB)]}))
     b = tmp_path / "results" / "b"
     b.mkdir()
-    (b / "log.txt").write_text("noise\n" + json.dumps(_row("bfloat16", 1, 170.0, 2 * GiB)) + "\n")  # a log: one row a line
+    (b / "log.txt").write_text("noise\n" + json.dumps(_row("bfloat16", 1, 170.0, 2 * GiB)) + "\n"  # a log: one row a line
+                               + json.dumps({"variant": "base", "steps_per_s": 200.0}) + "\n")  # not a grouped row
     rows = rows_from_files([a / "g.json", b / "log.txt"])
     assert [r["M"] for r in rows] == [1, 8, 1, 8, 1]
     assert peak_cells(rows) == ["4.0", "31.0", "≤ 31.0", "≤ 31.0", "2.0"]  # each file's own running maximum
@@ -31,20 +32,34 @@ def test_peaks_after_a_larger_one_are_bounds(tmp_path):
     assert peak_cells([{"memory": {}}]) == ["–"]
 
 
-def test_the_step_variants_probe_what_they_say():
+def test_the_step_variants_probe_what_they_say(tmp_path, capsys):
     # the lone step's probes run on a tiny network, and mu_bf16's optimiser keeps its first moment in bf16
     import jax
     import jax.numpy as jnp
 
-    from opgen_jax.bench.policy_bench import SMALL, bench_step_variants
+    from opgen_jax.bench.policy_bench import SMALL, bench_step_variants, progress
     from opgen_jax.policy import PolicyConfig
     from opgen_jax.policy.trainer import make_optimizer
 
     cfg = PolicyConfig(**SMALL)
+    out = tmp_path / "variants.json"
+    _, on_variant = progress(out)
+    seen = []  # each variant is kept as soon as it is measured: the file on disk after each one
+
+    def on_row(name, res):
+        on_variant(name, res)
+        seen.append((name, json.loads(out.read_text())))
+
     res = bench_step_variants(("mu_bf16", "no_ema"), "float32", batch_size=4, steps=2, cfg=cfg,
-                              repeats=1, num_points=16)
+                              repeats=1, num_points=16, on_row=on_row)
     assert set(res["variants"]) == {"mu_bf16", "no_ema"}
     assert all(r > 0 for r in res["variants"].values())
+    assert [name for name, _ in seen] == ["mu_bf16", "no_ema"]
+    assert list(seen[0][1]["variants"]) == ["mu_bf16"] and seen[0][1]["partial"] is True
+    assert seen[1][1]["variants"] == res["variants"]
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines() if x.startswith('{"variant"')]
+    assert [(x["variant"], x["steps_per_s"]) for x in lines] == list(res["variants"].items())
+    assert not list(tmp_path.glob(".*tmp-*"))
     params = {"w": jnp.ones((3, 2), jnp.float32)}
     mu = [leaf for leaf in jax.tree.leaves(make_optimizer(cfg, mu_dtype=jnp.bfloat16).init(params))
           if getattr(leaf, "shape", ()) == (3, 2)]
