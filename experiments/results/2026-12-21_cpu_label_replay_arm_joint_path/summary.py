@@ -140,5 +140,36 @@ for rule, variants in (("arm", ("no_vrf", "mp_only", "mp_vrf", "linear")), ("geo
         if all(v is not None for v in rs.values()):
             lines.append(row(f"`{variant}`", rule, (0,), rs, SIX, pooled=True))
 
+# Where the memoriser's stop lies across the approach axis (session 24): `lateral` is the stop's
+# offset from the bottleneck across its approach axis (evaluate/rollout.py), `stop` the whole offset
+lines += ["", "## Six tasks: where `op`'s memoriser stops, seeds 0–2, Narrow / Omni (each median the mean of the three seeds' medians)", "",
+          "| task | rule | 1 cm success (of 300) | stop (cm) | across the approach axis (cm) | angle (°) |",
+          "| :--- | :--- | ---: | ---: | ---: | ---: |"]
+lat, sr = [], []
+for t in SIX:
+    for rule in ("geodesic", "arm"):
+        rs = [op_file(rule, t, s) for s in (0, 1, 2)]
+        if any(r is None or "lateral_median" not in r["results"]["narrow"] for r in rs):
+            continue
+        res_ = [r["results"] for r in rs]
+
+        def med(key, scale, res_=res_):
+            return " / ".join(f"{scale * sum(x[w][key] for x in res_) / len(res_):.2f}" for w in ("narrow", "omni"))
+
+        k = " / ".join(str(sum(x[w]["successes"] for x in res_)) for w in ("narrow", "omni"))
+        lines.append(f"| {t} | {rule} | {k} | {med('dist_median', 100)} | {med('lateral_median', 100)} | "
+                     f"{med('angle_median_deg', 1)} |")
+        for x in res_:
+            for w in ("narrow", "omni"):
+                lat.append(x[w]["lateral_median"])
+                sr.append(x[w]["sr"])
+if len(lat) > 2:
+    import numpy as np
+
+    r = float(np.corrcoef(lat, sr)[0, 1])
+    lines += ["", f"The stop's median offset across the approach axis against the 1 cm success rate, over the "
+              f"{len(lat)} (task, rule, seed, start set) rows above: Pearson r = {r:.2f} (the rows share "
+              "tasks and datasets, so they are not independent samples)."]
+
 (HERE / "summary.md").write_text("\n".join(lines) + "\n")
 print("\n".join(lines))
