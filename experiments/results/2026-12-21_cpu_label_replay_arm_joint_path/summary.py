@@ -171,5 +171,19 @@ if len(lat) > 2:
               f"{len(lat)} (task, rule, seed, start set) rows above: Pearson r = {r:.2f} (the rows share "
               "tasks and datasets, so they are not independent samples)."]
 
+# The same with the trajectories planned about the true object centre (a diagnostic: no method may
+# read it; `label_replay.py --centre true`, `*_op_true.json`, session 24), against the estimate
+# from the demo's masks (the method's own, `*_op.json`), the arm's anchors both
+lines += ["", "## The object centre: the estimate from the demo's masks against the true centre (`op`, arm's anchors)", "",
+          "| task | seed | centre | 1 cm success N / O | across the approach axis N / O (cm) | stop N / O (cm) |",
+          "| :--- | :--- | :--- | :--- | :--- | :--- |"]
+for f in sorted(HERE.glob("*_op_true.json")):
+    t, seed = f.name.split("_seed")[0], int(f.name.split("_seed")[1].split("_")[0])
+    for centre, r in (("estimate", res(HERE / f"{t}_seed{seed}_op.json")), ("true", res(f))):
+        x = r["results"]
+        lines.append(f"| {t} | {seed} | {centre} | {x['narrow']['successes']} / {x['omni']['successes']} | "
+                     + " / ".join(f"{100 * x[w]['lateral_median']:.2f}" for w in ("narrow", "omni")) + " | "
+                     + " / ".join(f"{100 * x[w]['dist_median']:.2f}" for w in ("narrow", "omni")) + " |")
+
 (HERE / "summary.md").write_text("\n".join(lines) + "\n")
 print("\n".join(lines))
