@@ -50,8 +50,16 @@ def test_the_step_variants_probe_what_they_say(tmp_path, capsys):
         on_variant(name, res)
         seen.append((name, json.loads(out.read_text())))
 
-    res = bench_step_variants(("mu_bf16", "no_ema"), "float32", batch_size=4, steps=2, cfg=cfg,
-                              repeats=1, num_points=16, on_row=on_row)
+    # not into the suite's persistent compilation cache: once (2026-12-21, the full suite on 2
+    # workers) jaxlib 0.10's CPU executable.serialize() aborted the worker while writing this
+    # test's step there, which it passes alone; the bench's own code does not touch the cache
+    before = jax.config.jax_persistent_cache_min_compile_time_secs
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1e9)
+    try:
+        res = bench_step_variants(("mu_bf16", "no_ema"), "float32", batch_size=4, steps=2, cfg=cfg,
+                                  repeats=1, num_points=16, on_row=on_row)
+    finally:
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", before)
     assert set(res["variants"]) == {"mu_bf16", "no_ema"}
     assert all(r > 0 for r in res["variants"].values())
     assert [name for name, _ in seen] == ["mu_bf16", "no_ema"]
