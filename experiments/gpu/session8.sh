@@ -94,23 +94,20 @@ case "$1" in
     # Each row and variant is kept in its --out file as soon as it is measured, so a timeout loses
     # only the one being measured; a variant takes about 40-60 s (compile included) on an H100/H200.
     MX="${MATMUL_XLA_FLAGS---xla_gpu_enable_triton_gemm=false}"
-    for cv in ${CONVS:-lax}; do for dt in ${DTYPES:-float32 bfloat16}; do
-      f="group_$dt"; xf="${XLA_FLAGS:-}"; [ "$cv" = lax ] || { f="group_${dt}_$cv"; xf="$MX"; }
+    bench() {  # bench <file stem> <XLA_FLAGS> <time limit> <benchmark args...>: $B/<stem>.{json,log,flags}
+      local f=$1 xf=$2 t=$3; shift 3
       echo "XLA_FLAGS=$xf" > "$B/$f.flags"
-      XLA_FLAGS="$xf" timeout ${T1:-150} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --group --group-sizes ${SIZES:-1 2 4} --dtypes "$dt" ${BENCH_ARGS:-} \
-        --conv-impl "$cv" --repeats 2 --out "$B/$f.json" 2>&1 | grep -v -E "Warn|absl|Delay kernel|^    @" | tee "$B/$f.log" | tail -6
+      XLA_FLAGS="$xf" timeout "$t" ${PYTHON:-python3} -m opgen_jax.bench.policy_bench "$@" --repeats 2 ${BENCH_ARGS:-} \
+        --out "$B/$f.json" 2>&1 | grep -v -E "Warn|absl|Delay kernel|^    @" | tee "$B/$f.log" | tail -12
+    }
+    for cv in ${CONVS:-lax}; do for dt in ${DTYPES:-float32 bfloat16}; do
+      if [ "$cv" = lax ]; then f="group_$dt" xf="${XLA_FLAGS:-}"; else f="group_${dt}_$cv" xf="$MX"; fi
+      bench "$f" "$xf" ${T1:-150} --group --group-sizes ${SIZES:-1 2 4} --dtypes "$dt" --conv-impl "$cv"
     done; done
-    V="${VARIANTS:-}"; VM=""
-    case " $V " in *" matmul "*) V=$(echo " $V " | sed 's/ matmul / /'); VM=matmul ;; esac
-    if [ -n "${V// /}" ]; then
-      timeout ${T2:-180} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --variants $V --repeats 2 ${BENCH_ARGS:-} \
-        --out "$B/variants.json" 2>&1 | grep -v -E "Warn|Delay kernel|^    @" | tee "$B/variants.log" | tail -12
-    fi
-    if [ -n "$VM" ]; then  # the matmul variant in a process of its own, under MATMUL_XLA_FLAGS
-      echo "XLA_FLAGS=$MX" > "$B/variants_matmul.flags"
-      XLA_FLAGS="$MX" timeout ${T3:-90} ${PYTHON:-python3} -m opgen_jax.bench.policy_bench --variants matmul --repeats 2 ${BENCH_ARGS:-} \
-        --out "$B/variants_matmul.json" 2>&1 | grep -v -E "Warn|Delay kernel|^    @" | tee "$B/variants_matmul.log" | tail -6
-    fi ;;
+    V=" ${VARIANTS:-} "; V="${V/ matmul / }"
+    [ -n "${V// /}" ] && bench variants "${XLA_FLAGS:-}" ${T2:-180} --variants $V
+    # the matmul variant in a process of its own, under MATMUL_XLA_FLAGS
+    case " ${VARIANTS:-} " in *" matmul "*) bench variants_matmul "$MX" ${T3:-90} --variants matmul ;; esac ;;
   collect)
     (cd /tmp/runs && find "$(basename "$S")" -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' \
       -o -name '*.txt' -o -name 'appearance_gap.png' -o -name 'depth_signal.png' -o -name 'stops*.png' \) -size -2M -not -path '*checkpoints*' \

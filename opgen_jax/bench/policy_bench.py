@@ -248,8 +248,9 @@ def rows_from_files(paths) -> list[dict]:
             rows += [dict(r, source=str(p)) for r in found]
         except ValueError:
             for line in text.splitlines():
-                if line.startswith("{") and '"M"' in line:  # a grouped row, not a variant's line
-                    rows.append(dict(json.loads(line), source=str(p)))
+                row = json.loads(line) if line.startswith("{") and line.rstrip().endswith("}") else {}
+                if "M" in row:  # a grouped row, not a variant's line
+                    rows.append(dict(row, source=str(p)))
     return rows
 
 
@@ -291,19 +292,14 @@ def progress(out_path):
     row it was measuring. Returns (on_group_row(row), on_variant(name, out))."""
     rows = []
 
-    def save(res):
-        if out_path:
-            with atomic_path(out_path) as tmp:
-                tmp.write_text(json.dumps({**res, "partial": True}, indent=2) + "\n")
-
     def on_group_row(row):
         rows.append(row)
         print(json.dumps(row), flush=True)
-        save({"rows": rows})
+        _write(out_path, {"rows": rows, "partial": True})
 
     def on_variant(name, out):
         print(json.dumps({"variant": name, "steps_per_s": out["variants"][name]}), flush=True)
-        save(out)
+        _write(out_path, {**out, "partial": True})
 
     return on_group_row, on_variant
 

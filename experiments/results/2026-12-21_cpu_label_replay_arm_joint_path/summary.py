@@ -8,6 +8,8 @@ orientation free, blend into the goal; `../2026-12-21_cpu_label_replay_anchor_ar
 import json
 from pathlib import Path
 
+import numpy as np
+
 from opgen_jax.evaluate.metrics import wilson_interval
 
 HERE = Path(__file__).resolve().parent
@@ -164,8 +166,6 @@ for t in SIX:
                 lat.append(x[w]["lateral_median"])
                 sr.append(x[w]["sr"])
 if len(lat) > 2:
-    import numpy as np
-
     r = float(np.corrcoef(lat, sr)[0, 1])
     lines += ["", f"The stop's median offset across the approach axis against the 1 cm success rate, over the "
               f"{len(lat)} (task, rule, seed, start set) rows above: Pearson r = {r:.2f} (the rows share "
