@@ -10,6 +10,7 @@ from opgen_jax.methods import generator_name
 @pytest.mark.parametrize("rung, method, generator, jitter, texture", [
     ("ub_truth", "ub", "scan", 0.0, False),
     ("ub", "ub", "scan", 0.0, False),
+    ("ub_nocrop", "ub", "scan", 0.0, False),
     ("oracle", "op_gen", "oracle", 0.0, False),
     ("hull", "op_gen", "hull", 0.0, False),
     ("hull_jitter", "op_gen", "hull", 0.3, False),
@@ -19,6 +20,9 @@ from opgen_jax.methods import generator_name
 def test_each_rung_composes_its_method(rung, method, generator, jitter, texture):
     cfg = compose_config([f"rung={rung}", "preset=smoke"])
     assert cfg.method == method
+    # only ub_nocrop trains on the whole image; the preset's crop elsewhere
+    plain = compose_config(["preset=smoke"]).policy
+    assert cfg.policy.crop_size == (plain.image_size if rung == "ub_nocrop" else plain.crop_size)
     assert generator_name(cfg) == generator
     assert cfg.policy.colour_jitter == jitter
     assert cfg.atg.centre == ("truth" if rung == "ub_truth" else "estimate")  # only ub_truth reads the true centre

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Packs the GPU machine's missing packages into fewer carry calls than the wheel parts do.
 #
-# The wheel parts (.dev/w1..wN, from ../shared/tools/device-wheels.sh and trim-wheels.sh) are zip
+# The wheel parts (.dev/w1..wN, from experiments/gpu/wheels.sh, which runs this script after them) are zip
 # archives, and warp-lang's ~300 MB warp.so deflates only to 115 MB. Here the wheels are installed
 # into a site directory for the machine's Python 3.12 (pip --target with --python-version, no
 # registry needed), pruned, and packed as one xz tar: warp.so alone packs to ~81 MB with xz.

@@ -38,7 +38,9 @@ case "$1" in
       date -u +%s > ${END:-$R/ladder.end}" > /dev/null 2>&1 &
     echo "started: $S" ;;
   all)
-    # one background chain, so that a short lease needs only this call, polls and the collect
+    # one background chain, so that a short lease needs only this call, polls and the collect; nothing
+    # starts while a required dependency is missing (2026-12-21: found minutes in, twice)
+    ${PYTHON:-python3} experiments/gpu/check_deps.py || exit 1
     rm -f "$R/ladder.end"
     EVAL_RUNGS="${2:-$(echo "${RUNGS:-ub,oracle,hull,hull_tex}" | tr ',' ' ')}"
     rm -f "$R/sweep.end"
