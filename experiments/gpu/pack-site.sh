@@ -27,6 +27,8 @@ mkdir "$tmp/whl"
 cat .dev/w*/part.* | tar xf - -C "$tmp/whl"
 "$PIP" install -q --no-index --no-deps --no-compile --target "$tmp/site" \
   --python-version 3.12 --implementation cp --abi cp312 --platform manylinux_2_28_x86_64 \
+  --platform manylinux_2_27_x86_64 --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 \
+  --platform manylinux_2_34_x86_64 \
   --only-binary=:all: "$tmp"/whl/*.whl
 rm -rf "$tmp/site/warp/bin/warp-clang.so" "$tmp/site/warp/examples" "$tmp/site/warp/tests" \
   "$tmp/site/mujoco/doc" "$tmp/site/bin"
