@@ -20,6 +20,9 @@ def test_the_views_scatter_sideways_and_without_a_crop_both_errors_agree():
     x2, y2 = crop_probe.views("mug", 48, 3.0, seed=0)
     np.testing.assert_array_equal(y, y2)  # seeded
     np.testing.assert_array_equal(x, x2)
+    xr, yr = crop_probe.views("mug", 48, 3.0, seed=0, rot_deg=5.0)  # the same offsets, the EEF turned
+    np.testing.assert_array_equal(yr, y)
+    assert all((a != b).any() for a, b in zip(xr, x, strict=True))
     r64 = crop_probe.probe(x[:40], y[:40], x[40:], y[40:], crop=64, width=4, steps=3, batch=8, key=jax.random.key(0))
     assert r64["err_random_crop_median_cm"] == r64["err_median_cm"]  # one placement only: the same images
     assert np.isfinite([r64["err_median_cm"], r64["final_train_mse"]]).all()

@@ -9,6 +9,10 @@ sideways offset, against the 1 cm criterion, says how much of the position the c
 readable; `opgen_jax.report.crop_ambiguity` says why (the crop's shifts stand for 1.3-2.1 cm).
 
     JAX_PLATFORMS=cpu python experiments/diagnostics/crop_probe.py --task mug --json out.json
+    JAX_PLATFORMS=cpu python experiments/diagnostics/crop_probe.py --task mug --rot-deg 5   # the EEF turned too
+
+`--rot-deg` turns each EEF by up to that angle as well: a camera rotation shifts the view as the
+crop does, so the probe then asks whether the sideways offset can be told from a turn.
 
 It reads the true object (ground-truth renders): a measurement, never part of the method.
 """
@@ -24,8 +28,13 @@ from pathlib import Path
 import numpy as np
 
 
-def views(task_name: str, n: int, radius_cm: float, seed: int, fov_deg: float = 70.0, size: int = 64):
-    """`n` true views about the bottleneck and their sideways offsets (cm, camera x and y)."""
+def views(task_name: str, n: int, radius_cm: float, seed: int, fov_deg: float = 70.0, size: int = 64,
+          rot_deg: float = 0.0):
+    """`n` true views about the bottleneck and their sideways offsets (cm, camera x and y).
+
+    `rot_deg` > 0 also turns each EEF about its own point by up to that angle (uniform in the ball
+    of rotation vectors), as the dataset's trajectories still turn near the goal; the camera, held
+    by the EEF, then moves and turns with it, and the label stays the EEF's sideways offset."""
     import jax.numpy as jnp
     import jaxlie
 
@@ -44,8 +53,15 @@ def views(task_name: str, n: int, radius_cm: float, seed: int, fov_deg: float = 
     a = rng.uniform(0, 2 * np.pi, n)
     xy = np.stack([r * np.cos(a), r * np.sin(a)], 1)  # cm
     back = rng.uniform(0.0, 2.0, n)  # cm back along the optical axis
-    cams = np.repeat(cam0[None], n, 0)
-    cams[:, 4:] += (xy[:, :1] * R[:, 0] + xy[:, 1:] * R[:, 1] - back[:, None] * R[:, 2]) / 100.0
+    eef = np.repeat(bn[None].astype(np.float64), n, 0)
+    eef[:, 4:] += (xy[:, :1] * R[:, 0] + xy[:, 1:] * R[:, 1] - back[:, None] * R[:, 2]) / 100.0
+    if rot_deg > 0:
+        axis = rng.normal(size=(n, 3))
+        axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+        ang = np.deg2rad(rot_deg) * np.cbrt(rng.uniform(size=n))  # uniform in the ball
+        turn = jaxlie.SO3.exp(jnp.asarray((axis * ang[:, None]).astype(np.float32)))
+        eef[:, :4] = np.asarray((jaxlie.SO3(jnp.asarray(eef[:, :4].astype(np.float32))) @ turn).wxyz)
+    cams = np.asarray((jaxlie.SE3(jnp.asarray(eef.astype(np.float32))) @ T).wxyz_xyz, np.float64)
     gt = gt_segmented_renderer(task.mesh, "cpu")
     intr = Intrinsics.from_fov(fov_deg, size, size)
     imgs = np.concatenate([np.asarray(gt(Cameras(poses=jnp.asarray(cams[i:i + 256].astype(np.float32)), intrinsics=intr)))
@@ -114,6 +130,7 @@ def main(argv=None) -> int:
     p.add_argument("--n-test", type=int, default=500)
     p.add_argument("--radius", type=float, default=3.0, help="sideways scatter (cm)")
     p.add_argument("--crops", type=int, nargs="+", default=[58, 64])
+    p.add_argument("--rot-deg", type=float, default=0.0, help="also turn each EEF by up to this angle")
     p.add_argument("--width", type=int, default=8)
     p.add_argument("--steps", type=int, default=1500)
     p.add_argument("--batch", type=int, default=32)
@@ -122,14 +139,15 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     import jax
 
-    tx, ty = views(a.task, a.n_train, a.radius, a.seed)
-    vx, vy = views(a.task, a.n_test, a.radius, a.seed + 1)
+    tx, ty = views(a.task, a.n_train, a.radius, a.seed, rot_deg=a.rot_deg)
+    vx, vy = views(a.task, a.n_test, a.radius, a.seed + 1, rot_deg=a.rot_deg)
     rows = []
     for c in a.crops:
         r = probe(tx, ty, vx, vy, crop=c, width=a.width, steps=a.steps, batch=a.batch, key=jax.random.key(a.seed))
         print(json.dumps(r), flush=True)
         rows.append(r)
-    out = {"task": a.task, "n_train": a.n_train, "n_test": a.n_test, "radius_cm": a.radius, "width": a.width,
+    out = {"task": a.task, "n_train": a.n_train, "n_test": a.n_test, "radius_cm": a.radius, "rot_deg": a.rot_deg,
+           "width": a.width,
            "batch": a.batch, "seed": a.seed, "rows": rows}
     print("| crop | held-out sideways error, centre crop: median (cm) | p90 (cm) | within 1 cm "
           "| under a training crop: median (cm) | within 1 cm | predicting the mean (cm) |")
