@@ -162,10 +162,10 @@ def _write_grid(path, img, m, crop, n_dirs, n_off) -> None:
 
 
 def _table(results: list[dict]) -> str:
-    rows = [(r["task"], f"{res['depth_m'] * 100:.1f}", f"{res['crop_range_cm']:.2f}", f"{row['d_cm']:.2f}",
+    rows = [(res["task"], f"{res['depth_m'] * 100:.1f}", f"{res['crop_range_cm']:.2f}", f"{row['d_cm']:.2f}",
              f"{row['pinhole_px']:.1f}", f"{row['shift_px']:.1f}", f"{row['signal']:.2f}", f"{row['after']:.2f}",
              f"{row['hidden']:.2f}")
-            for res in results for r in [res] for row in res["rows"]]
+            for res in results for row in res["rows"]]
     head = ("task", "object depth (cm)", "crop edge (cm)", "sideways miss (cm)", "pinhole shift (px)",
             "best crop shift (px)", "signal (/255)", "after crop (/255)", "hidden")
     return markdown_table(head, rows)
