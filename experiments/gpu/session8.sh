@@ -111,7 +111,13 @@ case "$1" in
     # the matmul variant in a process of its own, under MATMUL_XLA_FLAGS
     case " ${VARIANTS:-} " in *" matmul "*) bench variants_matmul "$MX" ${T3:-90} --variants matmul ;; esac ;;
   collect)
-    (cd /tmp/runs && find "$(basename "$S")" -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' \
+    # each evaluation's rollouts without their frames (poses, distances, steps, outcomes: ~100 kB
+    # where the frames are ~100 MB), so that the stops can be studied off the machine
+    for f in "$S"/rung=*/eval*/rollouts.npz; do
+      [ -f "$f" ] && ${PYTHON:-python3} -c "import numpy as np, sys; z = np.load(sys.argv[1]); \
+np.savez_compressed(sys.argv[2], **{k: z[k] for k in z.files if not k.endswith('/frames')})" "$f" "${f%.npz}_poses.npz"
+    done
+    (cd /tmp/runs && find "$(basename "$S")" -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' -o -name 'rollouts_poses.npz' \
       -o -name '*.txt' -o -name 'appearance_gap.png' -o -name 'depth_signal.png' -o -name 'stops*.png' \) -size -2M -not -path '*checkpoints*' \
       -not -path '*/.stages/*' | tar czf "$OUT/ladder.tgz" -T -)
     [ -d "$R/bench" ] && tar czf "$OUT/bench.tgz" -C "$R" bench
