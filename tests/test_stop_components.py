@@ -1,0 +1,46 @@
+"""experiments/diagnostics/stop_components.py: the stop's parts and their correlation, from results files."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments" / "diagnostics"))
+import stop_components  # noqa: E402
+
+
+def _results(path, lateral, angle, axial):
+    per = {"lateral": list(lateral), "angle_deg": list(angle), "axial": list(axial)}
+    path.write_text(json.dumps({"task": "mug", "method": "ub", "simulator": "gt",
+                                "narrow": {"per_rollout": per}, "omni": {"per_rollout": per}}))
+    return str(path)
+
+
+def test_parts_percentiles_and_correlation(tmp_path):
+    ang = np.linspace(1.0, 9.0, 21)
+    lat = 0.002 * ang  # beside the axis in proportion to the turn: r = 1
+    ax = -np.full(21, 0.006)
+    lat_nan = np.concatenate([lat, [np.nan]])  # a rollout that never closed is left out
+    f = _results(tmp_path / "r.json", lat_nan, np.concatenate([ang, [3.0]]), np.concatenate([ax, [np.nan]]))
+    (row, _) = stop_components.rows([f])
+    assert row[:3] == ("mug ub (gt)", "narrow", 21)
+    assert row[3] == "0.60 / 0.60 / 0.60"  # cm before the bottleneck
+    assert row[4] == " / ".join(f"{x:.2f}" for x in np.percentile(lat * 100, [10, 50, 90]))
+    assert row[6] == "1.00"
+    md = tmp_path / "t.md"
+    assert stop_components.main([f, "--md", str(md)]) == 0 and md.read_text().count("\n") == 4
+
+
+def test_missing_inputs_are_clear_errors(tmp_path, capsys):
+    assert stop_components.main([str(tmp_path / "none.json")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    bad = tmp_path / "old.json"
+    bad.write_text(json.dumps({"narrow": {"n": 3}}))
+    with pytest.raises(ValueError, match="no per-rollout"):
+        stop_components.rows([str(bad)])
+    assert stop_components.main([str(bad)]) == 2
+    assert "no per-rollout" in capsys.readouterr().err
