@@ -11,6 +11,7 @@ from opgen_jax.methods import generator_name
     ("ub_truth", "ub", "scan", 0.0, False),
     ("ub", "ub", "scan", 0.0, False),
     ("ub_nocrop", "ub", "scan", 0.0, False),
+    ("ub_turned", "ub", "scan", 0.0, False),
     ("oracle", "op_gen", "oracle", 0.0, False),
     ("hull", "op_gen", "hull", 0.0, False),
     ("hull_jitter", "op_gen", "hull", 0.3, False),
@@ -23,6 +24,8 @@ def test_each_rung_composes_its_method(rung, method, generator, jitter, texture)
     # only ub_nocrop trains on the whole image; the preset's crop elsewhere
     plain = compose_config(["preset=smoke"]).policy
     assert cfg.policy.crop_size == (plain.image_size if rung == "ub_nocrop" else plain.crop_size)
+    # only ub_turned starts its approaches turned
+    assert cfg.atg.approach_rot_deg == (15.0 if rung == "ub_turned" else compose_config(["preset=smoke"]).atg.approach_rot_deg)
     assert generator_name(cfg) == generator
     assert cfg.policy.colour_jitter == jitter
     assert cfg.atg.centre == ("truth" if rung == "ub_truth" else "estimate")  # only ub_truth reads the true centre
