@@ -38,16 +38,17 @@ def views(task_name: str, n: int, radius_cm: float, seed: int, fov_deg: float = 
     import jax.numpy as jnp
     import jaxlie
 
-    from opgen_jax.geometry import Cameras, Intrinsics
+    from opgen_jax.augment.stage import camera_poses, render_in_batches
+    from opgen_jax.geometry import Intrinsics
     from opgen_jax.renderers import gt_segmented_renderer
     from opgen_jax.world.task import default_T_eef_cam
     from opgen_jax.world.tasks import get_task
 
     task = get_task(task_name)
-    T = jaxlie.SE3(jnp.asarray(np.asarray(default_T_eef_cam(), np.float32)))
+    T = default_T_eef_cam()
     bn = np.asarray(task.bottleneck, np.float32)
-    cam0 = np.asarray((jaxlie.SE3(jnp.asarray(bn)) @ T).wxyz_xyz, np.float64)
-    R = np.asarray(jaxlie.SO3(jnp.asarray(cam0[:4].astype(np.float32))).as_matrix(), np.float64)
+    cam0 = camera_poses(bn[None], T)[0]
+    R = np.asarray(jaxlie.SO3(jnp.asarray(cam0[:4])).as_matrix(), np.float64)
     rng = np.random.default_rng(seed)
     r = radius_cm * np.sqrt(rng.uniform(size=n))  # uniform over the disc
     a = rng.uniform(0, 2 * np.pi, n)
@@ -61,12 +62,10 @@ def views(task_name: str, n: int, radius_cm: float, seed: int, fov_deg: float = 
         ang = np.deg2rad(rot_deg) * np.cbrt(rng.uniform(size=n))  # uniform in the ball
         turn = jaxlie.SO3.exp(jnp.asarray((axis * ang[:, None]).astype(np.float32)))
         eef[:, :4] = np.asarray((jaxlie.SO3(jnp.asarray(eef[:, :4].astype(np.float32))) @ turn).wxyz)
-    cams = np.asarray((jaxlie.SE3(jnp.asarray(eef.astype(np.float32))) @ T).wxyz_xyz, np.float64)
-    gt = gt_segmented_renderer(task.mesh, "cpu")
-    intr = Intrinsics.from_fov(fov_deg, size, size)
-    imgs = np.concatenate([np.asarray(gt(Cameras(poses=jnp.asarray(cams[i:i + 256].astype(np.float32)), intrinsics=intr)))
-                           for i in range(0, n, 256)])
-    return imgs.astype(np.uint8), xy.astype(np.float32)
+    cams = camera_poses(eef, T)
+    imgs = render_in_batches(gt_segmented_renderer(task.mesh, "cpu"), cams, Intrinsics.from_fov(fov_deg, size, size),
+                             256, progress=False)
+    return imgs, xy.astype(np.float32)
 
 
 def probe(train_x, train_y, test_x, test_y, *, crop: int, width: int, steps: int, batch: int, key) -> dict:

@@ -89,6 +89,8 @@ def crop_ambiguity(task_name: str, *, crop: int = 58, image_size: int = 64, fov_
     import jax.numpy as jnp
     import jaxlie
 
+    from opgen_jax.augment.stage import camera_poses
+    from opgen_jax.demo import SEGMENT_BACKGROUND
     from opgen_jax.geometry import Cameras, Intrinsics
     from opgen_jax.renderers import gt_segmented_renderer
     from opgen_jax.world.task import default_T_eef_cam
@@ -101,9 +103,7 @@ def crop_ambiguity(task_name: str, *, crop: int = 58, image_size: int = 64, fov_
         raise OpgenError("crop_ambiguity: needs n_dirs >= 1 and positive offsets")
     task = get_task(task_name)
     intr = Intrinsics.from_fov(fov_deg, image_size, image_size)
-    T = jaxlie.SE3(jnp.asarray(np.asarray(default_T_eef_cam(), np.float32)))
-    bn = np.asarray(task.bottleneck, np.float64)
-    cam0 = np.asarray((jaxlie.SE3(jnp.asarray(bn.astype(np.float32))) @ T).wxyz_xyz, np.float64)
+    cam0 = camera_poses(np.asarray(task.bottleneck)[None], default_T_eef_cam())[0].astype(np.float64)
     R = np.asarray(jaxlie.SO3(jnp.asarray(cam0[:4].astype(np.float32))).as_matrix(), np.float64)
     # the object's depth along the optical axis (camera z), for the pinhole's px per cm
     z = float((np.asarray(task.object_center, np.float64) - cam0[4:]) @ R[:, 2])
@@ -113,9 +113,7 @@ def crop_ambiguity(task_name: str, *, crop: int = 58, image_size: int = 64, fov_
     cams = np.repeat(cam0[None], len(offs) + 1, axis=0)
     cams[1:, 4:] += offs[:, None] * np.tile(dirs, (len(offsets_cm), 1))  # the EEF moved, so the camera
     gt = gt_segmented_renderer(task.mesh, device)
-    img = np.asarray(gt(Cameras(poses=jnp.asarray(cams.astype(np.float32)), intrinsics=intr)))
-    if img.dtype != np.uint8:
-        img = np.clip(np.round(np.asarray(img, np.float32) * (255.0 if img.max() <= 1.0 else 1.0)), 0, 255)
+    img = np.asarray(gt(Cameras(poses=jnp.asarray(cams.astype(np.float32)), intrinsics=intr)))  # uint8
     m = crop_match(img[0], img[1:], crop)
     rows = []
     for k, d in enumerate(offsets_cm):
@@ -130,7 +128,7 @@ def crop_ambiguity(task_name: str, *, crop: int = 58, image_size: int = 64, fov_
     res = {"task": task_name, "crop": crop, "image_size": image_size, "fov_deg": fov_deg,
            "fx": float(intr.fx), "depth_m": z, "crop_range_px": half,
            "crop_range_cm": 100.0 * half * z / intr.fx,  # the sideways offset the crop's edge stands for
-           "object_px": int((img[0].astype(np.int32).sum(-1) != int(np.asarray(img[0][0, 0], np.int32).sum())).sum()),
+           "object_px": int((img[0] != np.asarray(SEGMENT_BACKGROUND, np.uint8)).any(-1).sum()),
            "rows": rows,
            "hidden_at_1cm": next((r["hidden"] for r in rows if abs(r["d_cm"] - 1.0) < 1e-9), None)}
     if grid is not None:
