@@ -385,7 +385,7 @@ def validate_config(cfg, command: str | None = None) -> None:
         if tuple(size) != (cfg.policy.image_size,) * 2 and not cfg.dataset and policy_stage:
             raise ConfigError(f"demo={demo_file} has {size[1]}x{size[0]} images but policy.image_size="
                               f"{cfg.policy.image_size}: the policy sees the demo's camera; set "
-                              f"policy.image_size={size[0]} (and policy.crop_size below it), or record square "
+                              f"policy.image_size={size[0]} (and policy.crop_size, if you crop, at most that), or record square "
                               f"images of {cfg.policy.image_size} px")
     elif cfg.demo.image_size != cfg.policy.image_size and not cfg.dataset and policy_stage:
         raise ConfigError(f"demo.image_size={cfg.demo.image_size} but policy.image_size={cfg.policy.image_size}: "

@@ -11,6 +11,7 @@ from opgen_jax.methods import generator_name
     ("ub_truth", "ub", "scan", 0.0, False),
     ("ub", "ub", "scan", 0.0, False),
     ("ub_nocrop", "ub", "scan", 0.0, False),
+    ("ub_crop", "ub", "scan", 0.0, False),
     ("ub_turned", "ub", "scan", 0.0, False),
     ("oracle", "op_gen", "oracle", 0.0, False),
     ("hull", "op_gen", "hull", 0.0, False),
@@ -21,9 +22,8 @@ from opgen_jax.methods import generator_name
 def test_each_rung_composes_its_method(rung, method, generator, jitter, texture):
     cfg = compose_config([f"rung={rung}", "preset=smoke"])
     assert cfg.method == method
-    # only ub_nocrop trains on the whole image; the preset's crop elsewhere
-    plain = compose_config(["preset=smoke"]).policy
-    assert cfg.policy.crop_size == (plain.image_size if rung == "ub_nocrop" else plain.crop_size)
+    # every rung trains on the whole image (the default since 2026-12-21) but ub_crop, which crops 58 of 64
+    assert (cfg.policy.crop_size, cfg.policy.input_size) == ((58, 58) if rung == "ub_crop" else (0, 64))
     # only ub_turned starts its approaches turned
     assert cfg.atg.approach_rot_deg == (15.0 if rung == "ub_turned" else compose_config(["preset=smoke"]).atg.approach_rot_deg)
     assert generator_name(cfg) == generator

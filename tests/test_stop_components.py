@@ -31,6 +31,10 @@ def test_parts_percentiles_and_correlation(tmp_path):
     assert row[3] == "0.60 / 0.60 / 0.60"  # cm before the bottleneck
     assert row[4] == " / ".join(f"{x:.2f}" for x in np.percentile(lat * 100, [10, 50, 90]))
     assert row[6] == "1.00"
+    run = tmp_path / "rung=ub_crop" / "eval_nerf"  # in a run folder the row names the run
+    run.mkdir(parents=True)
+    g = _results(run / "results.json", lat_nan, np.concatenate([ang, [3.0]]), np.concatenate([ax, [np.nan]]))
+    assert stop_components.rows([g])[0][0] == "rung=ub_crop: mug ub (gt)"
     md = tmp_path / "t.md"
     assert stop_components.main([f, "--md", str(md)]) == 0 and md.read_text().count("\n") == 4
 

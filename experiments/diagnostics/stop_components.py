@@ -35,7 +35,9 @@ def rows(paths: list[str]) -> list[tuple]:
             lat, ax, ang = (np.asarray(pr[k], float) for k in ("lateral", "axial", "angle_deg"))
             ok = np.isfinite(lat) & np.isfinite(ang) & np.isfinite(ax)
             rho = float(np.corrcoef(lat[ok], ang[ok])[0, 1]) if ok.sum() > 2 else float("nan")
-            out.append((f"{r.get('task')} {r.get('method')} ({r.get('simulator')})", s, int(ok.sum()),
+            folder = Path(p).parent  # <run>/eval*/results.json: name the run (rungs share task and method)
+            run = f"{folder.parent.name}: " if folder.name.startswith("eval") else ""
+            out.append((f"{run}{r.get('task')} {r.get('method')} ({r.get('simulator')})", s, int(ok.sum()),
                         _pct(-ax[ok], 100.0), _pct(lat[ok], 100.0), _pct(ang[ok]), f"{rho:.2f}"))
     return out
 

@@ -21,7 +21,12 @@ class PolicyConfig:
 
     Attributes:
       image_size: side of the square input images (64).
-      crop_size: random crop in training, centre crop at evaluation (about 90% of the image).
+      crop_size: side of a random crop in training and the centre crop at evaluation; 0 (the
+        default) feeds the whole image. diffusion_policy crops about 90 % (58 of 64 px, this
+        project's default until 2026-12-21); the paper does not say that it crops. At the
+        bottleneck the crop's +-3 px stand for 1.3-2.1 cm sideways, and on mug, preset=paper, the
+        Upper Bound without it scored 65 / 72 % (GT renderer, Narrow / Omni) against 39 / 23 % with
+        it (docs/stops.md, "The crop"; experiments/results/2026-12-21_h200_ub_turned_nocrop_mug/).
       colour_jitter: strength s of the photometric training augmentation (brightness, colour
         cast, saturation, gamma; `data.colour_jitter`); 0 turns it off.
       resnet_width: channels of ResNet18's first stage (64 = the standard ResNet18, 512 features).
@@ -64,7 +69,7 @@ class PolicyConfig:
     """
 
     image_size: int = 64
-    crop_size: int = 58
+    crop_size: int = 0
     colour_jitter: float = 0.0
     resnet_width: int = 64
     down_dims: tuple[int, ...] = (256, 512, 1024)
@@ -106,13 +111,18 @@ class PolicyConfig:
         self.down_dims = tuple(int(d) for d in self.down_dims)
         self.validate()
 
+    @property
+    def input_size(self) -> int:
+        """Side of the images the network sees: the crop, or the whole image when `crop_size` is 0."""
+        return self.crop_size or self.image_size
+
     def validate(self) -> None:
         """Raises ConfigError naming the first out-of-range option."""
         def bad(name, why):
             raise ConfigError(f"policy.{name}={getattr(self, name)!r}: {why}")
 
-        if not 0 < self.crop_size <= self.image_size:
-            bad("crop_size", f"must be in (0, image_size={self.image_size}]")
+        if not 0 <= self.crop_size <= self.image_size:
+            bad("crop_size", f"must be in [0, image_size={self.image_size}] (0 = no crop, the whole image)")
         if not 0.0 <= self.colour_jitter < 1.0:
             bad("colour_jitter", "must be in [0, 1) (0 = off; 0.3 is a strong jitter)")
         if self.resnet_width <= 0:

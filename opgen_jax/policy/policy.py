@@ -88,7 +88,7 @@ class Policy:
         if len(self.devices) > 1:
             images = jax.lax.with_sharding_constraint(images, self._batch)
             x_init = jax.lax.with_sharding_constraint(x_init, self._batch)
-        img = to_unit_range(jax.vmap(center_crop, in_axes=(0, None))(images, cfg.crop_size))
+        img = to_unit_range(jax.vmap(center_crop, in_axes=(0, None))(images, cfg.input_size))
         cond = self._net.apply(params, img, method="encode")
 
         def eps_fn(x, t):

@@ -237,7 +237,7 @@ class Trainer:
         k_init, k_train, k_val = jax.random.split(_raw_key(key), 3)
 
         def init(k_init):
-            img = jnp.zeros((1, cfg.crop_size, cfg.crop_size, 3), jnp.float32)
+            img = jnp.zeros((1, cfg.input_size, cfg.input_size, 3), jnp.float32)
             act = jnp.zeros((1, cfg.pred_horizon, cfg.action_dim), jnp.float32)
             params = init_params(self.net, k_init, img, act, jnp.zeros((1,), jnp.int32))
             return params, self.tx.init(params)
@@ -295,9 +295,9 @@ class Trainer:
         b = act.shape[0]
         k_crop, k_noise, k_t = jax.random.split(key, 3)
         if train:
-            img = jax.vmap(random_crop, in_axes=(0, 0, None))(img_u8, jax.random.split(k_crop, b), cfg.crop_size)
+            img = jax.vmap(random_crop, in_axes=(0, 0, None))(img_u8, jax.random.split(k_crop, b), cfg.input_size)
         else:
-            img = jax.vmap(center_crop, in_axes=(0, None))(img_u8, cfg.crop_size)
+            img = jax.vmap(center_crop, in_axes=(0, None))(img_u8, cfg.input_size)
         if train and cfg.colour_jitter > 0:
             img01 = img.astype(jnp.float32) / 255.0
             img = jax.vmap(colour_jitter, in_axes=(0, 0, None))(img01, jax.random.split(jax.random.fold_in(key, 3), b),

@@ -13,12 +13,15 @@ from opgen_jax.report.tables import SETS, table1_column
 from opgen_jax.rundir import ARTEFACTS, eval_folder, eval_paths
 
 __all__ = ["collect_results", "scan_runs", "collection_seconds", "demo_stage_seconds", "mean_by_column",
-           "SCAN_VIEWS_PER_S"]
+           "mark_settings", "SCAN_VIEWS_PER_S"]
 
 # The Upper Bound's extra data: a full scan. The paper gives 90 s of data collection for UB against
 # 10 s for a demonstration (Table I), i.e. ~80 s for a ~600-view scan: ~7.5 views per second.
 SCAN_VIEWS_PER_S = 7.5
 EVAL_FOLDERS = tuple(eval_folder(s) for s in SIMULATORS)
+# Configuration keys that never keep two runs of a column apart: where, with which seed and how a
+# run was evaluated (the simulator has tables of its own), not what it trained on or how.
+SETTING_IGNORED = ("run_dir", "seed", "device", "demo_file", "dataset", "policy.group", "eval", "task", "hydra")
 
 
 def _rel(p: Path, root: Path) -> str:
@@ -121,7 +124,72 @@ def scan_runs(runs_dir: str | os.PathLike) -> tuple[list[dict], list[tuple[str, 
                          "eval_folder": eval_folder(sim), "metrics": metrics if isinstance(metrics, dict) else None})
         if not found:
             skipped.append((rel, "no eval/results.json (unfinished run?)"))
+    mark_settings(runs)
     return runs, skipped
+
+
+def _flat(d, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flat(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _ignored(key: str) -> bool:
+    return any(key == k or key.startswith(k + ".") for k in SETTING_IGNORED)
+
+
+def _run_config(path: Path) -> dict | None:
+    import yaml
+
+    try:
+        c = yaml.safe_load((path / "config.yaml").read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return None
+    return {k: v for k, v in _flat(c).items() if not _ignored(k)} if isinstance(c, dict) else None
+
+
+def mark_settings(runs: list[dict]) -> None:
+    """Keeps the runs of one table cell apart when their configurations differ: the ladder's
+    `rung=ub`, `ub_turned` and `ub_nocrop` share method and generator, so without this the tables
+    would pool different experiments as if they were seeds.
+
+    Runs that share task, method, generator (and its options) and ATG variant are compared by
+    their `config.yaml` (minus `SETTING_IGNORED`); every key whose value differs between two such
+    runs of one task names a setting, and each run of that method/generator/variant gets
+    `results["setting"]`: its values of those keys ("policy.crop_size=64, policy.num_steps=50000"),
+    which Table I and II add to the column and row names. Runs that agree get no setting, so seeds
+    still pool. A run without a readable config.yaml is marked "config.yaml unreadable".
+    """
+    cfgs: dict[Path, dict | None] = {}
+    groups: dict[tuple, list[dict]] = {}
+    for r in runs:
+        res = r["results"]
+        if r["path"] not in cfgs:
+            cfgs[r["path"]] = _run_config(r["path"])
+        key = (res.get("method"), res.get("generator"), tuple(str(o) for o in res.get("generator_options") or ()),
+               res.get("variant"))
+        groups.setdefault(key, []).append(r)
+    for members in groups.values():
+        differing: set[str] = set()
+        by_task: dict[str, list[dict]] = {}
+        for r in members:
+            by_task.setdefault(r["results"]["task"], []).append(r)
+        for rs in by_task.values():
+            known = [cfgs[r["path"]] for r in rs if cfgs[r["path"]] is not None]
+            for c in known[1:]:
+                differing |= {k for k in set(c) | set(known[0]) if c.get(k, "<unset>") != known[0].get(k, "<unset>")}
+        if not differing:
+            continue
+        for r in members:
+            c = cfgs[r["path"]]
+            label = ("config.yaml unreadable" if c is None
+                     else ", ".join(f"{k}={c.get(k, '<unset>')}" for k in sorted(differing)))
+            r["results"] = {**r["results"], "setting": label}
 
 
 def _demo_seconds(run: Path) -> float | None:

@@ -121,16 +121,21 @@ def table1_column(r: dict) -> tuple[str, str | None] | None:
         return None
     gen = r.get("generator")
     options = [str(o) for o in (r.get("generator_options") or [])]
+    label = None
     if method == "op_gen" and options:  # e.g. the hull with view texture: "hull+view_texture"
-        return (method, "+".join([gen or DEFAULT_GENERATOR, *options]))
-    if method == "op_gen" and gen not in (None, DEFAULT_GENERATOR):
-        return (method, gen)
-    return (method, None)
+        label = "+".join([gen or DEFAULT_GENERATOR, *options])
+    elif method == "op_gen" and gen not in (None, DEFAULT_GENERATOR):
+        label = gen
+    if r.get("setting"):  # runs of one method whose configs differ (`runs.mark_settings`)
+        label = f"{label}: {r['setting']}" if label else r["setting"]
+    return (method, label)
 
 
 def column_name(col: tuple[str, str | None]) -> str:
-    method, gen = col
-    return METHOD_NAMES[method] if gen is None else f"OP-Gen [{gen}]"
+    method, label = col
+    if label is None:
+        return METHOD_NAMES[method]
+    return f"{'OP-Gen' if method == 'op_gen' else METHOD_NAMES[method]} [{label}]"
 
 
 def _column_order(cols) -> list:
@@ -236,11 +241,15 @@ def table2(results: list[dict]) -> str:
     by_var: dict = {}
     for r in results:
         if r.get("method") == "op_gen" and r.get("variant") is not None:
-            by_var.setdefault(r["variant"], []).append(r)
-    variants = list(VARIANT_ORDER) + sorted(v for v in by_var if v not in VARIANT_ORDER)
+            by_var.setdefault((r["variant"], r.get("setting") or ""), []).append(r)
+    # the paper's rows always (empty ones show "–"), then each differing setting beside its variant
+    keys = sorted(set(by_var) | {(v, "") for v in VARIANT_ORDER},
+                  key=lambda k: (VARIANT_ORDER.index(k[0]) if k[0] in VARIANT_ORDER else len(VARIANT_ORDER), k))
     rows = []
-    for v in variants:
-        rs = by_var.get(v, [])
+    for v, setting in keys:
+        rs = by_var.get((v, setting), [])
+        if not rs and any(k[0] == v and k[1] for k in by_var):
+            continue  # the variant ran, only with settings of its own
         d = np.array([x for x in (run_distance(r) for r in rs) if x is not None], np.float64) * 100.0
         if len(d) == 0:
             dist = MISSING
@@ -250,7 +259,8 @@ def table2(results: list[dict]) -> str:
             dist = f"{d.mean():.2f} ± {d.std(ddof=1):.2f}"
         kn, nn = pooled(rs, "narrow")
         ko, no = pooled(rs, "omni")
-        rows.append((VARIANT_NAMES.get(v, v), dist, wilson_cell(kn + ko, nn + no), wilson_cell(kn, nn),
+        name = VARIANT_NAMES.get(v, v) + (f" [{setting}]" if setting else "")
+        rows.append((name, dist, wilson_cell(kn + ko, nn + no), wilson_cell(kn, nn),
                      wilson_cell(ko, no), len(rs), len({r["task"] for r in rs})))
     return markdown_table(("variant", "sim. to-go distance (cm)", "sim. success % [95% Wilson] k/n",
                            "Narrow", "Omni", "runs", "tasks"), rows, align="lrrrrrr")

@@ -164,3 +164,23 @@ def test_restored_state_is_the_saved_one_on_the_steps_sharding(trained):
         ref = mgr.restore(12, args=ocp.args.Composite(state=ocp.args.StandardRestore(want)))["state"]
     for x, y in zip(jax.tree.leaves(state), jax.tree.leaves(ref), strict=True):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_crop_size_zero_feeds_the_whole_image():
+    """`crop_size=0` (the default since 2026-12-21) is the network on the whole image: in training and
+    in validation the same loss as an explicit full-size crop with the same parameters and key, and
+    not the loss of a real crop (which would see other pixels)."""
+    import jax.numpy as jnp
+
+    rng = np.random.default_rng(0)
+    img = jnp.asarray(make_images(rng.integers(0, 2, 8), rng, size=32))
+    cfgs = {c: PolicyConfig(**{**TINY, "crop_size": c}, num_steps=2) for c in (0, 32, 28)}
+    assert PolicyConfig().crop_size == 0 and PolicyConfig().input_size == PolicyConfig().image_size
+    state = get_trainer(cfgs[32], jax.local_devices()[:1])._fresh_state(jax.random.PRNGKey(0))
+    act = jnp.asarray(rng.normal(size=(8, cfgs[0].pred_horizon, cfgs[0].action_dim)), jnp.float32)
+    key = jax.random.PRNGKey(3)
+    for train in (True, False):
+        loss = {c: np.asarray(get_trainer(cfg, jax.local_devices()[:1])._per_sample_loss(
+            state.params, img, act, key, train=train)) for c, cfg in cfgs.items()}
+        np.testing.assert_array_equal(loss[0], loss[32])
+        assert not np.allclose(loss[0], loss[28])

@@ -17,8 +17,10 @@ def set_stats(k: int, n: int, dist: float = 0.05) -> dict:
 
 def make_run(root: Path, name: str, *, task: str, method: str, variant: str = "op", generator: str | None = None,
              seed: int = 0, narrow=None, omni=None, metrics: dict | None = None, demo_frames: int | None = None,
-             fps: float = 20.0, scan_views: int | None = None, demo_stage_s: float | None = None) -> Path:
-    """Writes `root/name/` with eval/results.json; narrow/omni are (k, n[, dist]) or None."""
+             fps: float = 20.0, scan_views: int | None = None, demo_stage_s: float | None = None,
+             config: str = "") -> Path:
+    """Writes `root/name/` with eval/results.json; narrow/omni are (k, n[, dist]) or None; `config`
+    is more of config.yaml (YAML text)."""
     d = root / name
     (d / "eval").mkdir(parents=True)
     res = {"task": task, "method": method, "generator": generator, "variant": variant, "seed": seed,
@@ -27,7 +29,7 @@ def make_run(root: Path, name: str, *, task: str, method: str, variant: str = "o
         if s is not None:
             res[w] = set_stats(*s)
     (d / "eval" / "results.json").write_text(json.dumps(res))
-    (d / "config.yaml").write_text(f"task:\n  name: {task}\nmethod: {method}\nseed: {seed}\n")
+    (d / "config.yaml").write_text(f"task:\n  name: {task}\nmethod: {method}\nseed: {seed}\n{config}")
     if metrics is not None:
         (d / "generation").mkdir()
         (d / "generation" / "metrics.json").write_text(json.dumps(metrics))

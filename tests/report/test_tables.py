@@ -181,3 +181,31 @@ def test_generator_options_get_their_own_column(tmp_path):
     assert parse_cell(rows["mug"][col["Narrow: OP-Gen (ours)"]])[3:] == (2, 10)
     assert parse_cell(rows["mug"][col["Narrow: OP-Gen [hull+view_texture]"]])[3:] == (5, 10)
     assert parse_cell(rows["mug"][col["Omni: OP-Gen [hull+view_texture]"]])[3:] == (4, 10)
+
+
+def test_runs_whose_configs_differ_are_not_pooled(tmp_path):
+    """The ladder's ub, ub_crop and ub_turned share method and generator: Table I keeps them apart by
+    the settings they differ in, while seeds of one setting (and what only the evaluation or the run
+    folder changes) still pool; Table II does the same for a variant."""
+    crop, turn = "policy:\n  crop_size: {}\natg:\n  approach_rot_deg: {}\n", "eval:\n  simulator: gt\nrun_dir: /x/{}\n"
+    for name, seed, c, t, k in (("ub-0", 0, 0, 0.0, 8), ("ub-1", 1, 0, 0.0, 6), ("ub_crop", 0, 58, 0.0, 3),
+                                ("ub_turned", 0, 0, 15.0, 5)):
+        make_run(tmp_path, name, task="mug", method="ub", generator="scan", seed=seed, narrow=(k, 10),
+                 config=crop.format(c, t) + turn.format(name))
+    make_run(tmp_path, "drill-ub", task="drill", method="ub", generator="scan", narrow=(9, 10), config=crop.format(0, 0.0))
+    for name, c, k in (("lin", 0, 4), ("lin_crop", 58, 1)):
+        make_run(tmp_path, name, task="mug", method="op_gen", generator="hull", variant="linear", narrow=(k, 10),
+                 omni=(k, 10), config=crop.format(c, 0.0))
+    md = write_table_report(tmp_path, videos=0).read_text()
+    header, rows = parse_table(md, "## Table I")
+    col = {h: i for i, h in enumerate(header[1:])}
+    plain = "Narrow: UB [atg.approach_rot_deg=0.0, policy.crop_size=0]"
+    assert parse_cell(rows["mug"][col[plain]])[3:] == (14, 20)  # the two seeds pooled
+    assert parse_cell(rows["drill"][col[plain]])[3:] == (9, 10)  # the same setting on another task
+    assert parse_cell(rows["mug"][col["Narrow: UB [atg.approach_rot_deg=0.0, policy.crop_size=58]"]])[3:] == (3, 10)
+    assert parse_cell(rows["mug"][col["Narrow: UB [atg.approach_rot_deg=15.0, policy.crop_size=0]"]])[3:] == (5, 10)
+    assert len([h for h in header if h.startswith("Narrow")]) == 3
+    _, rows2 = parse_table(md, "## Table II")
+    assert parse_cell(rows2["Linear [policy.crop_size=0]"][3])[3:] == (4, 10)
+    assert parse_cell(rows2["Linear [policy.crop_size=58]"][3])[3:] == (1, 10)
+    assert "Linear" not in rows2 and rows2["MP only"][1] == "–"  # the paper's empty rows stay

@@ -1,11 +1,10 @@
 # @package _global_
-# The ladder, beside `ub`: the Upper Bound trained without the random crop (`policy.crop_size=64`,
-# the whole 64x64 image in training and evaluation). At the bottleneck the crop's +-3 px stand for
-# 1.3-2.1 cm sideways on the six tasks (`python -m opgen_jax.report.crop_ambiguity --task all`,
-# docs/stops.md, "The crop"): the encoder reads a sideways offset 6x less precisely through it
-# (experiments/diagnostics/crop_probe.py), and a trained `ub` misses sideways. Reads the true object (as `ub`);
-# ub_nocrop minus ub is what the crop costs. A different input shape: a group of its own.
+# The ladder, beside `ub`: the Upper Bound trained on the whole image, without the random crop
+# (`policy.crop_size=0`). Since 2026-12-21 that is the default (2026-12-21, mug, 50k steps: 65 / 72 %
+# in the GT renderer against `ub` with the crop's 39 / 23 % at 100k;
+# experiments/results/2026-12-21_h200_ub_turned_nocrop_mug/), so this rung now equals `ub`; it is kept
+# so that the commands of that result run as written. `rung=ub_crop` is the Upper Bound with the crop.
 defaults:
   - override /method: ub
 policy:
-  crop_size: 64
+  crop_size: 0
