@@ -48,3 +48,22 @@ def test_missing_inputs_are_clear_errors(tmp_path, capsys):
         stop_components.rows([str(bad)])
     assert stop_components.main([str(bad)]) == 2
     assert "no per-rollout" in capsys.readouterr().err
+
+
+def test_by_direction_finds_the_coupled_pair(tmp_path):
+    """Signed stops whose y offset follows the tilt about x (0.4 cm per degree) and whose x offset is
+    noise: the coupled pair's fit recovers the slope with r ~ 1, the control pairs do not."""
+    rng = np.random.default_rng(0)
+    n = 200
+    turn = rng.normal(0, 3.0, (n, 3))
+    off = np.stack([rng.normal(0, 0.003, n), 0.004 * turn[:, 0]], axis=1)  # m; y = 0.4 cm/deg * turn x
+    per = {"lateral": list(np.linalg.norm(off, axis=1)), "angle_deg": list(np.linalg.norm(turn, axis=1)),
+           "axial": [-0.006] * n, "offset_xy": off.tolist(), "turn_deg": turn.tolist(), "closed": [True] * n}
+    f = tmp_path / "r.json"
+    f.write_text(json.dumps({"task": "mug", "method": "ub", "simulator": "gt", "narrow": {"per_rollout": per}}))
+    (row,) = stop_components.direction_rows([str(f)])
+    slope, r = (float(v) for v in row[3].split(", "))
+    assert abs(slope - 0.4) < 1e-6 and r > 0.999
+    assert all(abs(float(c.split(", ")[1])) < 0.2 for c in row[4:])
+    md = tmp_path / "t.md"
+    assert stop_components.main([str(f), "--md", str(md)]) == 0 and "By direction" in md.read_text()

@@ -4,7 +4,11 @@ Reads `results.json` files (their `per_rollout` lists `axial`, `lateral`, `angle
 per file and start set, the 10/50/90th percentiles of each part and the Pearson correlation of the
 sideways miss with the rotation error at the close: a policy that takes the view of a turn for
 that of a sideways offset (both shift the image) would stop beside the axis by about as much as it
-is turned.
+is turned. Evaluations since 2026-12-22 also record both signed (`offset_xy`, `turn_deg`), and
+then a second table tests that reading by direction: a tilt about the bottleneck frame's x
+shifts the view along y and one about y along x, so a policy that takes the one for the other
+stops off along y in proportion to its tilt about x (and along x with its tilt about y), while
+the same-axis pairs are the control.
 
     python experiments/diagnostics/stop_components.py runs/*/eval*/results.json [--md out.md]
 """
@@ -28,7 +32,9 @@ def rows(paths: list[str]) -> list[tuple]:
     for p in paths:
         r = json.loads(Path(p).read_text())
         for s in ("narrow", "omni"):
-            pr = (r.get(s) or {}).get("per_rollout")
+            if not r.get(s):
+                continue  # a start set this evaluation did not run
+            pr = r[s].get("per_rollout")
             if not pr or not all(k in pr for k in ("lateral", "axial", "angle_deg")):
                 raise ValueError(f"{p} has no per-rollout axial/lateral/angle_deg for {s}; "
                                  "re-run its evaluation with this version of opgen")
@@ -39,6 +45,36 @@ def rows(paths: list[str]) -> list[tuple]:
             run = f"{folder.parent.name}: " if folder.name.startswith("eval") else ""
             out.append((f"{run}{r.get('task')} {r.get('method')} ({r.get('simulator')})", s, int(ok.sum()),
                         _pct(-ax[ok], 100.0), _pct(lat[ok], 100.0), _pct(ang[ok]), f"{rho:.2f}"))
+    return out
+
+
+def _fit(off_cm: np.ndarray, turn: np.ndarray) -> str:
+    """`slope (cm/°), r` of a least-squares line through (turn, offset)."""
+    if len(off_cm) < 3 or np.std(turn) == 0 or np.std(off_cm) == 0:
+        return "–"
+    slope = float(np.polyfit(turn, off_cm, 1)[0])
+    return f"{slope:+.3f}, {float(np.corrcoef(turn, off_cm)[0, 1]):+.2f}"
+
+
+def direction_rows(paths: list[str]) -> list[tuple]:
+    """Per file and start set with signed stops: the fits of offset y on turn x and x on turn y (the
+    pairs a turn-for-offset confusion couples), and the same-axis pairs."""
+    out = []
+    for p in paths:
+        r = json.loads(Path(p).read_text())
+        folder = Path(p).parent
+        run = f"{folder.parent.name}: " if folder.name.startswith("eval") else ""
+        for s in ("narrow", "omni"):
+            pr = (r.get(s) or {}).get("per_rollout") or {}
+            if "offset_xy" not in pr or "turn_deg" not in pr:
+                continue
+            off = np.asarray(pr["offset_xy"], float).reshape(-1, 2) * 100.0
+            turn = np.asarray(pr["turn_deg"], float).reshape(-1, 3)
+            ok = np.isfinite(off).all(1) & np.isfinite(turn).all(1) & np.asarray(pr.get("closed", [True] * len(off)), bool)
+            off, turn = off[ok], turn[ok]
+            out.append((f"{run}{r.get('task')} {r.get('method')} ({r.get('simulator')})", s, int(ok.sum()),
+                        _fit(off[:, 1], turn[:, 0]), _fit(off[:, 0], turn[:, 1]),
+                        _fit(off[:, 0], turn[:, 0]), _fit(off[:, 1], turn[:, 1])))
     return out
 
 
@@ -61,6 +97,13 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     lines += ["| " + " | ".join(map(str, r)) + " |" for r in found]
+    signed = direction_rows(a.results)
+    if signed:
+        head = ("run", "starts", "closed", "offset y on turn x: slope (cm/°), r", "offset x on turn y: slope, r",
+                "control: x on turn x", "control: y on turn y")
+        lines += ["", "By direction (signed, in the bottleneck frame; the first two pairs are the ones a view "
+                  "shift couples):", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        lines += ["| " + " | ".join(map(str, r)) + " |" for r in signed]
     text = "\n".join(lines)
     print(text)
     if a.md:

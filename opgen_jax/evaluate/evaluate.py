@@ -144,6 +144,9 @@ def evaluate_policy(
             "angle_deg": [float(a) for a in res.angle_deg],
             "lateral": [float(v) for v in res.lateral],
             "axial": [float(v) for v in res.axial],
+            # signed: the sideways offset (bottleneck x, y; m) and the turn (rotation vector, degrees)
+            "offset_xy": [[float(v) for v in o] for o in res.offset_xy],
+            "turn_deg": [[float(v) for v in o] for o in res.turn_deg],
             "nearest": [float(v) for v in res.nearest],
             "nearest_angle_deg": [float(v) for v in res.nearest_angle_deg],
         }

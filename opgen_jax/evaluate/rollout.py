@@ -39,6 +39,11 @@ class RolloutResult:
         bottleneck frame's xy), m.
       axial: `(N,)` the stop's coordinate along that axis (bottleneck frame z), m: negative
         before the bottleneck, positive past it.
+      offset_xy: `(N, 2)` the stop's sideways offset, signed: its x and y in the bottleneck frame, m
+        (`lateral` is its norm).
+      turn_deg: `(N, 3)` the stop's orientation against the bottleneck's as a rotation vector in
+        the bottleneck frame, degrees (`angle_deg` is its norm): a turn about the frame's x or y
+        tilts the camera, which shifts the view as a sideways offset does.
       nearest: `(N,)` the smallest distance to the bottleneck position over the rollout, m (the
         start included; at most `distance`).
       nearest_angle_deg: `(N,)` the rotation error at that nearest pose, degrees.
@@ -72,6 +77,8 @@ class RolloutResult:
     nearest: np.ndarray | None = None
     nearest_angle_deg: np.ndarray | None = None
     angle_at: dict | None = None
+    offset_xy: np.ndarray | None = None
+    turn_deg: np.ndarray | None = None
 
 
 class CollisionChecker:
@@ -298,6 +305,8 @@ def rollout(
     # the stop in the bottleneck's frame, float64 (the offsets of interest are millimetres)
     R_b = Rotation.from_quat(b[:4], scalar_first=True).as_matrix()
     local = (final[:, 4:7] - b[4:7]) @ R_b
+    R_f = Rotation.from_quat(np.asarray(final[:, :4], np.float64), scalar_first=True).as_matrix()
+    turn = np.degrees(Rotation.from_matrix(R_b.T @ R_f).as_rotvec()) if N else np.zeros((0, 3))
     angle_at = None
     if record_trajectory and N:
         angle_at = _angle_at(traj, steps_np, T_b)
@@ -316,6 +325,8 @@ def rollout(
         trajectory=traj,
         lateral=np.linalg.norm(local[:, :2], axis=-1),
         axial=local[:, 2].copy(),
+        offset_xy=local[:, :2].copy(),
+        turn_deg=turn.reshape(N, 3),
         nearest=nearest,  # the stop is among the poses reached: at most `distance`
         nearest_angle_deg=np.broadcast_to(ang_near, (N,)).astype(np.float64),
         angle_at=angle_at,

@@ -155,6 +155,8 @@ def test_stop_geometry_in_the_bottleneck_frame(setup):
     np.testing.assert_allclose(res.axial, 0.05, atol=1e-5)
     np.testing.assert_allclose(res.lateral, 0.005, atol=1e-5)
     np.testing.assert_allclose(res.angle_deg, 30.0, atol=1e-2)
+    np.testing.assert_allclose(res.offset_xy, [[0.003, -0.004]] * 2, atol=1e-5)  # signed, in the frame
+    np.testing.assert_allclose(res.turn_deg, [[0.0, 0.0, 30.0]] * 2, atol=1e-2)  # the roll about z
     np.testing.assert_allclose(res.distance, np.hypot(0.05, 0.005), atol=1e-5)
     np.testing.assert_allclose(res.nearest, 0.005, atol=1e-5)  # step 5: in the bottleneck's plane
     np.testing.assert_allclose(res.nearest_angle_deg, 30.0, atol=1e-2)
@@ -164,6 +166,13 @@ def test_stop_geometry_in_the_bottleneck_frame(setup):
     # (within 3), rolled 30 deg throughout
     for r in (0.08, 0.05, 0.03):
         np.testing.assert_allclose(res.angle_at[r], 30.0, atol=1e-2)
+    # a tilt about the frame's x (the turn that shifts the view up or down), standing still
+    tilt = jaxlie.SE3.from_rotation_and_translation(jaxlie.SO3.from_x_radians(np.radians(-10.0)),
+                                                    jnp.array([-0.002, 0.001, -0.03]))
+    still = _run(setup, lambda im, k: jnp.zeros((im.shape[0], 4, 7)), np.asarray((T_b @ tilt).wxyz_xyz)[None],
+                 max_steps=2)
+    np.testing.assert_allclose(still.offset_xy, [[-0.002, 0.001]], atol=1e-5)
+    np.testing.assert_allclose(still.turn_deg, [[-10.0, 0.0, 0.0]], atol=1e-2)
     far = _run(setup, forward, starts, max_steps=1, record_trajectory=True)  # 4.03 cm out after one step
     assert np.isfinite(far.angle_at[0.05]).all() and np.isnan(far.angle_at[0.03]).all()
 
