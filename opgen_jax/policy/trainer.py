@@ -294,7 +294,9 @@ class Trainer:
         cfg = self.cfg
         b = act.shape[0]
         k_crop, k_noise, k_t = jax.random.split(key, 3)
-        if train:
+        if cfg.input_size == img_u8.shape[1]:
+            img = img_u8  # no crop (`crop_size=0`, the default): no gather in the step
+        elif train:
             img = jax.vmap(random_crop, in_axes=(0, 0, None))(img_u8, jax.random.split(k_crop, b), cfg.input_size)
         else:
             img = jax.vmap(center_crop, in_axes=(0, None))(img_u8, cfg.input_size)
