@@ -21,11 +21,12 @@
 # PAR=N runs the rungs' stages before training N at a time (hydra's joblib launcher: carry the joblib and
 # hydra-joblib-launcher wheels too where the machine lacks them).
 # STEPS (default 20000; the paper: 100k), TASK (default mug), RUNGS (default ub,oracle,hull,hull_tex),
-# PRESET (default paper), DTYPE (bfloat16), EXTRA; a CPU dry run:
+# PRESET (default paper), DTYPE (bfloat16), EXTRA, TAG (the sweep folder's suffix: ladder-<task>-<TAG>; give
+# the same TAG to the poll-free subcommands that read it); `collect` brings every ladder-* folder; a CPU dry run:
 #   PRESET=smoke STEPS=20 DTYPE=float32 EXTRA="eval.n_starts=2" PYTHON=.venv/bin/python bash experiments/gpu/session8.sh ladder
 set -uo pipefail
 R=/tmp/r; mkdir -p "$R"
-S=/tmp/runs/ladder-${TASK:-mug}
+S=/tmp/runs/ladder-${TASK:-mug}${TAG:+-$TAG}  # TAG keeps a variant (e.g. EXTRA=augment.close_radius=0.005) apart
 export PYTHONUNBUFFERED=1 XLA_PYTHON_CLIENT_PREALLOCATE=false
 COMMON="preset=${PRESET:-paper} task=${TASK:-mug} policy.compute_dtype=${DTYPE:-bfloat16} policy.num_steps=${STEPS:-20000} ${EXTRA:-}"
 case "$1" in
@@ -113,11 +114,11 @@ case "$1" in
   collect)
     # each evaluation's rollouts without their frames (poses, distances, steps, outcomes: ~100 kB
     # where the frames are ~100 MB), so that the stops can be studied off the machine
-    for f in "$S"/rung=*/eval*/rollouts.npz; do
+    for f in /tmp/runs/ladder-*/rung=*/eval*/rollouts.npz; do  # every task and TAG of the session
       [ -f "$f" ] && ${PYTHON:-python3} -c "import numpy as np, sys; z = np.load(sys.argv[1]); \
 np.savez_compressed(sys.argv[2], **{k: z[k] for k in z.files if not k.endswith('/frames')})" "$f" "${f%.npz}_poses.npz"
     done
-    (cd /tmp/runs && find "$(basename "$S")" -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' -o -name 'rollouts_poses.npz' \
+    (cd /tmp/runs && find ladder-* -type f \( -name '*.json' -o -name '*.yaml' -o -name '*.md' -o -name 'rollouts_poses.npz' \
       -o -name '*.txt' -o -name 'appearance_gap.png' -o -name 'depth_signal.png' -o -name 'stops*.png' \) -size -2M -not -path '*checkpoints*' \
       -not -path '*/.stages/*' | tar czf "$OUT/ladder.tgz" -T -)
     [ -d "$R/bench" ] && tar czf "$OUT/bench.tgz" -C "$R" bench
