@@ -19,9 +19,12 @@ __all__ = ["collect_results", "scan_runs", "collection_seconds", "demo_stage_sec
 # 10 s for a demonstration (Table I), i.e. ~80 s for a ~600-view scan: ~7.5 views per second.
 SCAN_VIEWS_PER_S = 7.5
 EVAL_FOLDERS = tuple(eval_folder(s) for s in SIMULATORS)
-# Configuration keys that never keep two runs of a column apart: where, with which seed and how a
-# run was evaluated (the simulator has tables of its own), not what it trained on or how.
-SETTING_IGNORED = ("run_dir", "seed", "device", "demo_file", "dataset", "policy.group", "eval", "task", "hydra")
+# Configuration keys that never keep two runs of a column apart: where and with which seed a run
+# was made, and the evaluation's bookkeeping (the simulator has tables of its own, and `opgen eval
+# eval.simulator=nerf` rewrites config.yaml; other start seeds and counts pool like seeds). What
+# changes the criterion (eval.success_radius, eval.max_steps, ...) does keep runs apart.
+SETTING_IGNORED = ("run_dir", "seed", "device", "demo_file", "dataset", "policy.group", "hydra", "eval.simulator",
+                   "eval.seed", "eval.n_starts", "eval.record_trajectory", "eval.device", "eval.physics.threads")
 
 
 def _rel(p: Path, root: Path) -> str:

@@ -187,11 +187,12 @@ def test_runs_whose_configs_differ_are_not_pooled(tmp_path):
     """The ladder's ub, ub_crop and ub_turned share method and generator: Table I keeps them apart by
     the settings they differ in, while seeds of one setting (and what only the evaluation or the run
     folder changes) still pool; Table II does the same for a variant."""
-    crop, turn = "policy:\n  crop_size: {}\natg:\n  approach_rot_deg: {}\n", "eval:\n  simulator: gt\nrun_dir: /x/{}\n"
+    crop = "policy:\n  crop_size: {}\natg:\n  approach_rot_deg: {}\n"
+    turn = "eval:\n  simulator: {}\n  seed: {}\n  success_radius: 0.01\nrun_dir: /x/{}\n"  # bookkeeping only
     for name, seed, c, t, k in (("ub-0", 0, 0, 0.0, 8), ("ub-1", 1, 0, 0.0, 6), ("ub_crop", 0, 58, 0.0, 3),
                                 ("ub_turned", 0, 0, 15.0, 5)):
         make_run(tmp_path, name, task="mug", method="ub", generator="scan", seed=seed, narrow=(k, 10),
-                 config=crop.format(c, t) + turn.format(name))
+                 config=crop.format(c, t) + turn.format("gt" if seed else "nerf", seed, name))
     make_run(tmp_path, "drill-ub", task="drill", method="ub", generator="scan", narrow=(9, 10), config=crop.format(0, 0.0))
     for name, c, k in (("lin", 0, 4), ("lin_crop", 58, 1)):
         make_run(tmp_path, name, task="mug", method="op_gen", generator="hull", variant="linear", narrow=(k, 10),
@@ -209,3 +210,8 @@ def test_runs_whose_configs_differ_are_not_pooled(tmp_path):
     assert parse_cell(rows2["Linear [policy.crop_size=0]"][3])[3:] == (4, 10)
     assert parse_cell(rows2["Linear [policy.crop_size=58]"][3])[3:] == (1, 10)
     assert "Linear" not in rows2 and rows2["MP only"][1] == "–"  # the paper's empty rows stay
+    # a different success criterion is a different experiment
+    make_run(tmp_path, "ub-loose", task="mug", method="ub", generator="scan", seed=2, narrow=(10, 10),
+             config=crop.format(0, 0.0) + "eval:\n  success_radius: 0.02\n")
+    header, _ = parse_table(write_table_report(tmp_path, videos=0).read_text(), "## Table I")
+    assert any("eval.success_radius=0.02" in h for h in header)
