@@ -26,7 +26,7 @@ def test_parts_percentiles_and_correlation(tmp_path):
     ax = -np.full(21, 0.006)
     lat_nan = np.concatenate([lat, [np.nan]])  # a rollout that never closed is left out
     f = _results(tmp_path / "r.json", lat_nan, np.concatenate([ang, [3.0]]), np.concatenate([ax, [np.nan]]))
-    (row, _) = stop_components.rows([f])
+    (row, _) = stop_components.rows({f: json.loads(open(f).read())})
     assert row[:3] == ("mug ub (gt)", "narrow", 21)
     assert row[3] == "0.60 / 0.60 / 0.60"  # cm before the bottleneck
     assert row[4] == " / ".join(f"{x:.2f}" for x in np.percentile(lat * 100, [10, 50, 90]))
@@ -34,7 +34,7 @@ def test_parts_percentiles_and_correlation(tmp_path):
     run = tmp_path / "rung=ub_crop" / "eval_nerf"  # in a run folder the row names the run
     run.mkdir(parents=True)
     g = _results(run / "results.json", lat_nan, np.concatenate([ang, [3.0]]), np.concatenate([ax, [np.nan]]))
-    assert stop_components.rows([g])[0][0] == "rung=ub_crop: mug ub (gt)"
+    assert stop_components.rows({g: json.loads(open(g).read())})[0][0] == "rung=ub_crop: mug ub (gt)"
     md = tmp_path / "t.md"
     assert stop_components.main([f, "--md", str(md)]) == 0 and md.read_text().count("\n") == 4
 
@@ -45,7 +45,7 @@ def test_missing_inputs_are_clear_errors(tmp_path, capsys):
     bad = tmp_path / "old.json"
     bad.write_text(json.dumps({"narrow": {"n": 3}}))
     with pytest.raises(ValueError, match="no per-rollout"):
-        stop_components.rows([str(bad)])
+        stop_components.rows({str(bad): json.loads(bad.read_text())})
     assert stop_components.main([str(bad)]) == 2
     assert "no per-rollout" in capsys.readouterr().err
 
@@ -61,7 +61,7 @@ def test_by_direction_finds_the_coupled_pair(tmp_path):
            "axial": [-0.006] * n, "offset_xy": off.tolist(), "turn_deg": turn.tolist(), "closed": [True] * n}
     f = tmp_path / "r.json"
     f.write_text(json.dumps({"task": "mug", "method": "ub", "simulator": "gt", "narrow": {"per_rollout": per}}))
-    (row,) = stop_components.direction_rows([str(f)])
+    (row,) = stop_components.direction_rows({str(f): json.loads(f.read_text())})
     slope, r = (float(v) for v in row[3].split(", "))
     assert abs(slope - 0.4) < 1e-6 and r > 0.999
     assert all(abs(float(c.split(", ")[1])) < 0.2 for c in row[4:])

@@ -27,10 +27,17 @@ def _pct(v: np.ndarray, scale: float = 1.0) -> str:
     return " / ".join(f"{x * scale:.2f}" for x in np.percentile(v, [10, 50, 90]))
 
 
-def rows(paths: list[str]) -> list[tuple]:
+def _name(p: str, r: dict) -> str:
+    """The row's name; a file in `<run>/eval*/` also names its run (rungs share task and method)."""
+    folder = Path(p).parent
+    run = f"{folder.parent.name}: " if folder.name.startswith("eval") else ""
+    return f"{run}{r.get('task')} {r.get('method')} ({r.get('simulator')})"
+
+
+def rows(results: dict[str, dict]) -> list[tuple]:
+    """Per file (path -> its results) and start set: the percentiles of the stop's parts."""
     out = []
-    for p in paths:
-        r = json.loads(Path(p).read_text())
+    for p, r in results.items():
         for s in ("narrow", "omni"):
             if not r.get(s):
                 continue  # a start set this evaluation did not run
@@ -41,9 +48,7 @@ def rows(paths: list[str]) -> list[tuple]:
             lat, ax, ang = (np.asarray(pr[k], float) for k in ("lateral", "axial", "angle_deg"))
             ok = np.isfinite(lat) & np.isfinite(ang) & np.isfinite(ax)
             rho = float(np.corrcoef(lat[ok], ang[ok])[0, 1]) if ok.sum() > 2 else float("nan")
-            folder = Path(p).parent  # <run>/eval*/results.json: name the run (rungs share task and method)
-            run = f"{folder.parent.name}: " if folder.name.startswith("eval") else ""
-            out.append((f"{run}{r.get('task')} {r.get('method')} ({r.get('simulator')})", s, int(ok.sum()),
+            out.append((_name(p, r), s, int(ok.sum()),
                         _pct(-ax[ok], 100.0), _pct(lat[ok], 100.0), _pct(ang[ok]), f"{rho:.2f}"))
     return out
 
@@ -56,14 +61,11 @@ def _fit(off_cm: np.ndarray, turn: np.ndarray) -> str:
     return f"{slope:+.3f}, {float(np.corrcoef(turn, off_cm)[0, 1]):+.2f}"
 
 
-def direction_rows(paths: list[str]) -> list[tuple]:
+def direction_rows(results: dict[str, dict]) -> list[tuple]:
     """Per file and start set with signed stops: the fits of offset y on turn x and x on turn y (the
     pairs a turn-for-offset confusion couples), and the same-axis pairs."""
     out = []
-    for p in paths:
-        r = json.loads(Path(p).read_text())
-        folder = Path(p).parent
-        run = f"{folder.parent.name}: " if folder.name.startswith("eval") else ""
+    for p, r in results.items():
         for s in ("narrow", "omni"):
             pr = (r.get(s) or {}).get("per_rollout") or {}
             if "offset_xy" not in pr or "turn_deg" not in pr:
@@ -72,7 +74,7 @@ def direction_rows(paths: list[str]) -> list[tuple]:
             turn = np.asarray(pr["turn_deg"], float).reshape(-1, 3)
             ok = np.isfinite(off).all(1) & np.isfinite(turn).all(1) & np.asarray(pr.get("closed", [True] * len(off)), bool)
             off, turn = off[ok], turn[ok]
-            out.append((f"{run}{r.get('task')} {r.get('method')} ({r.get('simulator')})", s, int(ok.sum()),
+            out.append((_name(p, r), s, int(ok.sum()),
                         _fit(off[:, 1], turn[:, 0]), _fit(off[:, 0], turn[:, 1]),
                         _fit(off[:, 0], turn[:, 0]), _fit(off[:, 1], turn[:, 1])))
     return out
@@ -92,12 +94,13 @@ def main(argv=None) -> int:
             "Pearson r (beside, rotation)")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     try:
-        found = rows(a.results)
+        results = {f: json.loads(Path(f).read_text()) for f in a.results}
+        found = rows(results)
     except (ValueError, json.JSONDecodeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     lines += ["| " + " | ".join(map(str, r)) + " |" for r in found]
-    signed = direction_rows(a.results)
+    signed = direction_rows(results)
     if signed:
         head = ("run", "starts", "closed", "offset y on turn x: slope (cm/°), r", "offset x on turn y: slope, r",
                 "control: x on turn x", "control: y on turn y")

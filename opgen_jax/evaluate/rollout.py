@@ -326,7 +326,7 @@ def rollout(
         lateral=np.linalg.norm(local[:, :2], axis=-1),
         axial=local[:, 2].copy(),
         offset_xy=local[:, :2].copy(),
-        turn_deg=turn.reshape(N, 3),
+        turn_deg=turn,
         nearest=nearest,  # the stop is among the poses reached: at most `distance`
         nearest_angle_deg=np.broadcast_to(ang_near, (N,)).astype(np.float64),
         angle_at=angle_at,
