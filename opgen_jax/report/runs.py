@@ -166,7 +166,10 @@ def mark_settings(runs: list[dict]) -> None:
     runs of one task names a setting, and each run of that method/generator/variant gets
     `results["setting"]`: its values of those keys ("policy.crop_size=64, policy.num_steps=50000"),
     which Table I and II add to the column and row names. Runs that agree get no setting, so seeds
-    still pool. A run without a readable config.yaml is marked "config.yaml unreadable".
+    still pool. A run without a readable config.yaml is marked "config.yaml unreadable". Keys that
+    only some runs' configs hold (an option added since an older run) are named only by their
+    count on the runs that lack them (unless the runs that hold them disagree), so a column's name
+    stays readable.
     """
     cfgs: dict[Path, dict | None] = {}
     groups: dict[tuple, list[dict]] = {}
@@ -188,11 +191,25 @@ def mark_settings(runs: list[dict]) -> None:
                 differing |= {k for k in set(c) | set(known[0]) if c.get(k, "<unset>") != known[0].get(k, "<unset>")}
         if not differing:
             continue
+        # a key that some runs' config.yaml lacks was added (or removed) between their commits: it is
+        # named only where the runs that set it disagree; otherwise a run that lacks it counts it
+        # ("3 keys not in its config.yaml"), so an older run's column name stays readable and no two
+        # settings merge
+        known = [cfgs[r["path"]] for r in members if cfgs[r["path"]] is not None]
+        named = sorted(k for k in differing
+                       if all(k in c for c in known) or len({repr(c[k]) for c in known if k in c}) > 1)
         for r in members:
             c = cfgs[r["path"]]
-            label = ("config.yaml unreadable" if c is None
-                     else ", ".join(f"{k}={c.get(k, '<unset>')}" for k in sorted(differing)))
-            r["results"] = {**r["results"], "setting": label}
+            if c is None:
+                label = "config.yaml unreadable"
+            else:
+                parts = [f"{k}={c.get(k, '<unset>')}" for k in named]
+                missing = sum(k not in c for k in differing if k not in named)
+                if missing:
+                    parts.append(f"{missing} key{'s' * (missing > 1)} not in its config.yaml")
+                label = ", ".join(parts)
+            if label:
+                r["results"] = {**r["results"], "setting": label}
 
 
 def _demo_seconds(run: Path) -> float | None:

@@ -215,3 +215,23 @@ def test_runs_whose_configs_differ_are_not_pooled(tmp_path):
              config=crop.format(0, 0.0) + "eval:\n  success_radius: 0.02\n")
     header, _ = parse_table(write_table_report(tmp_path, videos=0).read_text(), "## Table I")
     assert any("eval.success_radius=0.02" in h for h in header)
+
+
+def test_an_older_config_is_named_by_what_it_lacks(tmp_path):
+    """A run made before options were added lacks their keys: it stays apart, its column is named by
+    the settings every run holds plus a count of the keys it lacks, while two newer runs that differ
+    in such a key are still told apart by its value."""
+    new = "policy:\n  crop_size: {}\naugment:\n  close_radius: {}\n  densify_radius: 0.0\n"
+    make_run(tmp_path, "old", task="mug", method="op_gen", generator="hull", narrow=(7, 100),
+             config="policy:\n  crop_size: 58\natg:\n  arm_blend: 0.3\n")
+    for name, r, k in (("new", 0.007, 1), ("new_close5", 0.005, 2)):
+        make_run(tmp_path, name, task="mug", method="op_gen", generator="hull", narrow=(k, 100),
+                 config=new.format(0, r))
+    header, rows = parse_table(write_table_report(tmp_path, videos=0).read_text(), "## Table I")
+    col = {h: i for i, h in enumerate(header[1:])}
+    old = "Narrow: OP-Gen [augment.close_radius=<unset>, policy.crop_size=58, 1 key not in its config.yaml]"
+    assert parse_cell(rows["mug"][col[old]])[3:] == (7, 100)
+    for r, k in ((0.007, 1), (0.005, 2)):
+        name = f"Narrow: OP-Gen [augment.close_radius={r}, policy.crop_size=0, 1 key not in its config.yaml]"
+        assert parse_cell(rows["mug"][col[name]])[3:] == (k, 100)
+    assert len([h for h in header if h.startswith("Narrow")]) == 3
