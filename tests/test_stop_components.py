@@ -37,6 +37,13 @@ def test_parts_percentiles_and_correlation(tmp_path):
     assert stop_components.rows({g: json.loads(open(g).read())})[0][0] == "rung=ub_crop: mug ub (gt)"
     md = tmp_path / "t.md"
     assert stop_components.main([f, "--md", str(md)]) == 0 and md.read_text().count("\n") == 4
+    # evaluations record a never-closed rollout's last pose as finite numbers: its `closed` flag
+    # keeps it out of the stops
+    per = {"lateral": [*lat, 0.5], "angle_deg": [*ang, 170.0], "axial": [*ax, 0.3], "closed": [True] * 21 + [False]}
+    h = tmp_path / "c.json"
+    h.write_text(json.dumps({"task": "mug", "method": "ub", "simulator": "gt", "narrow": {"per_rollout": per}}))
+    (row,) = stop_components.rows({str(h): json.loads(h.read_text())})
+    assert row[2] == 21 and row[3] == "0.60 / 0.60 / 0.60" and row[6] == "1.00"
 
 
 def test_missing_inputs_are_clear_errors(tmp_path, capsys):

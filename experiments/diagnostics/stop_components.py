@@ -46,7 +46,10 @@ def rows(results: dict[str, dict]) -> list[tuple]:
                 raise ValueError(f"{p} has no per-rollout axial/lateral/angle_deg for {s}; "
                                  "re-run its evaluation with this version of opgen")
             lat, ax, ang = (np.asarray(pr[k], float) for k in ("lateral", "axial", "angle_deg"))
-            ok = np.isfinite(lat) & np.isfinite(ang) & np.isfinite(ax)
+            # a rollout that never closed has its last pose here too: it is no stop (the report's
+            # "Where rollouts stop" counts the closed ones alone)
+            closed = np.asarray(pr.get("closed", [True] * len(lat)), bool)
+            ok = np.isfinite(lat) & np.isfinite(ang) & np.isfinite(ax) & closed
             rho = float(np.corrcoef(lat[ok], ang[ok])[0, 1]) if ok.sum() > 2 else float("nan")
             out.append((_name(p, r), s, int(ok.sum()),
                         _pct(-ax[ok], 100.0), _pct(lat[ok], 100.0), _pct(ang[ok]), f"{rho:.2f}"))
