@@ -93,8 +93,15 @@ def signal_rows(
     ref = _pick(d, ends, reference_cm / 100, tol=0.4 * reference_cm / 100)
     keep = ref >= 0
     if not keep.any():
+        # e.g. `augment.num_points=2000` at the paper preset: 200 trajectories of 10 poses, 3 cm apart
+        starts = np.concatenate([[0], ends[:-1]])
+        second = [np.sort(np.abs(d[a:b]))[1] for a, b in zip(starts, ends, strict=True) if b - a > 1]
+        gap = f"{100 * float(np.median(second)):.2f} cm" if second else "unknown"
         raise OpgenError(f"depth_signal: no trajectory has a pose within {0.4 * reference_cm:.2f} cm of "
-                         f"{reference_cm} cm from the bottleneck; is this a dataset of trajectories that end there?")
+                         f"{reference_cm} cm from the bottleneck (a trajectory's second-nearest pose is a median "
+                         f"{gap} out); the dataset's poses "
+                         "are too sparse near the goal (raise augment.num_points) or its trajectories do not "
+                         "end at the bottleneck")
     poses = np.asarray(cam_poses, np.float32)
 
     def true_and_train(idx):

@@ -95,6 +95,12 @@ def test_no_pose_near_the_reference_is_one_clear_error(approaches):
     d, ends, cams, render = approaches
     with pytest.raises(OpgenError, match="no trajectory has a pose"):
         signal_rows(d + 0.05, ends, render(cams), cams, render)
+    # poses 3 cm apart (too few points per trajectory): the message says where the nearest are
+    keep = (d < 1e-6) | (d > 0.0299)  # each approach keeps its goal pose and those 3 cm or more out
+    ep = np.searchsorted(ends, np.arange(len(d)), side="right")
+    sparse_ends = np.cumsum(np.bincount(ep[keep], minlength=len(ends)))
+    with pytest.raises(OpgenError, match=r"second-nearest pose is a median 3\.00 cm out.*raise augment\.num_points"):
+        signal_rows(d[keep], sparse_ends, render(cams[keep]), cams[keep], render)
 
 
 def test_cli_names_a_missing_dataset(tmp_path, capsys):
