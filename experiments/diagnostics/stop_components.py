@@ -34,6 +34,12 @@ def _name(p: str, r: dict) -> str:
     return f"{run}{r.get('task')} {r.get('method')} ({r.get('simulator')})"
 
 
+def _closed(per_rollout: dict, n: int) -> np.ndarray:
+    """Which rollouts closed: a never-closed one's last pose is recorded too, but it is no stop (the
+    report's "Where rollouts stop" counts the closed ones alone)."""
+    return np.asarray(per_rollout.get("closed", [True] * n), bool)
+
+
 def rows(results: dict[str, dict]) -> list[tuple]:
     """Per file (path -> its results) and start set: the percentiles of the stop's parts."""
     out = []
@@ -46,10 +52,7 @@ def rows(results: dict[str, dict]) -> list[tuple]:
                 raise ValueError(f"{p} has no per-rollout axial/lateral/angle_deg for {s}; "
                                  "re-run its evaluation with this version of opgen")
             lat, ax, ang = (np.asarray(pr[k], float) for k in ("lateral", "axial", "angle_deg"))
-            # a rollout that never closed has its last pose here too: it is no stop (the report's
-            # "Where rollouts stop" counts the closed ones alone)
-            closed = np.asarray(pr.get("closed", [True] * len(lat)), bool)
-            ok = np.isfinite(lat) & np.isfinite(ang) & np.isfinite(ax) & closed
+            ok = np.isfinite(lat) & np.isfinite(ang) & np.isfinite(ax) & _closed(pr, len(lat))
             rho = float(np.corrcoef(lat[ok], ang[ok])[0, 1]) if ok.sum() > 2 else float("nan")
             out.append((_name(p, r), s, int(ok.sum()),
                         _pct(-ax[ok], 100.0), _pct(lat[ok], 100.0), _pct(ang[ok]), f"{rho:.2f}"))
@@ -75,7 +78,7 @@ def direction_rows(results: dict[str, dict]) -> list[tuple]:
                 continue
             off = np.asarray(pr["offset_xy"], float).reshape(-1, 2) * 100.0
             turn = np.asarray(pr["turn_deg"], float).reshape(-1, 3)
-            ok = np.isfinite(off).all(1) & np.isfinite(turn).all(1) & np.asarray(pr.get("closed", [True] * len(off)), bool)
+            ok = np.isfinite(off).all(1) & np.isfinite(turn).all(1) & _closed(pr, len(off))
             off, turn = off[ok], turn[ok]
             out.append((_name(p, r), s, int(ok.sum()),
                         _fit(off[:, 1], turn[:, 0]), _fit(off[:, 0], turn[:, 1]),

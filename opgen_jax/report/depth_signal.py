@@ -42,12 +42,16 @@ REFERENCE_CM = 0.6
 """The reference pose: the trajectory's pose nearest this distance, inside the 1 cm criterion."""
 
 
+def _episodes(episode_ends: np.ndarray):
+    """(start, end) index pairs of each episode from the cumulative ends."""
+    return zip(np.concatenate([[0], episode_ends[:-1]]), episode_ends, strict=True)
+
+
 def _pick(d: np.ndarray, episode_ends: np.ndarray, target: float, tol: float) -> np.ndarray:
     """Per episode, the index of its pose nearest `target` m from the bottleneck, or -1 if none
     lies within `tol` of it."""
-    starts = np.concatenate([[0], episode_ends[:-1]])
     out = np.full(len(episode_ends), -1, np.int64)
-    for e, (s, t) in enumerate(zip(starts, episode_ends, strict=True)):
+    for e, (s, t) in enumerate(_episodes(episode_ends)):
         if t <= s:
             continue
         i = int(np.argmin(np.abs(d[s:t] - target)))
@@ -94,8 +98,7 @@ def signal_rows(
     keep = ref >= 0
     if not keep.any():
         # e.g. `augment.num_points=2000` at the paper preset: 200 trajectories of 10 poses, 3 cm apart
-        starts = np.concatenate([[0], ends[:-1]])
-        second = [np.sort(np.abs(d[a:b]))[1] for a, b in zip(starts, ends, strict=True) if b - a > 1]
+        second = [np.sort(np.abs(d[a:b]))[1] for a, b in _episodes(ends) if b - a > 1]
         gap = f"{100 * float(np.median(second)):.2f} cm" if second else "unknown"
         raise OpgenError(f"depth_signal: no trajectory has a pose within {0.4 * reference_cm:.2f} cm of "
                          f"{reference_cm} cm from the bottleneck (a trajectory's second-nearest pose is a median "

@@ -196,8 +196,7 @@ def mark_settings(runs: list[dict]) -> None:
         # ("3 keys not in its config.yaml"), so an older run's column name stays readable and no two
         # settings merge
         known = [cfgs[r["path"]] for r in members if cfgs[r["path"]] is not None]
-        named = sorted(k for k in differing
-                       if all(k in c for c in known) or len({repr(c[k]) for c in known if k in c}) > 1)
+        named = sorted(k for k in differing if len({repr(c[k]) for c in known if k in c}) > 1)
         for r in members:
             c = cfgs[r["path"]]
             if c is None:
